@@ -34,5 +34,11 @@ pub fn crba<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mut Da
     }
     let jb = data.j.fixed_view::<6, 6>(0, 0).into_owned();
     let mb = jb.transpose() * data.yc_base * jb;
-    data.m.fixed_view_mut::<6, 6>(0, 0).copy_from(&mb);
+    for a in 0..6 {
+        for b in a..6 {
+            // exactly symmetric
+            data.m[(a, b)] = mb[(a, b)];
+            data.m[(b, a)] = mb[(a, b)];
+        }
+    }
 }

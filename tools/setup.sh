@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The project's own set-up, idempotent, sourced by tools/main.sh and tools/test.sh:
+#  - a project-local Python venv (.venv) with the pinned requirements.txt;
+#  - libclang for bindgen (fmi-sys, fmi) from the PyPI `libclang` wheel in that venv, with
+#    gcc's builtin headers, written to .cargo/config.toml so that plain `cargo` works too.
+# Needs only a Rust toolchain and Python 3 (>= 3.10) on the machine.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+PY="${PYTHON:-python3}"
+VENV="$ROOT/.venv"
+STAMP="$VENV/.requirements.sha256"
+want="$(sha256sum "$ROOT/requirements.txt" | cut -d' ' -f1)"
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "setup: creating $VENV" >&2
+  "$PY" -m venv "$VENV"
+fi
+if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
+  echo "setup: installing pinned Python requirements" >&2
+  "$VENV/bin/python" -m pip install --disable-pip-version-check -q --upgrade pip >&2
+  "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$ROOT/requirements.txt" >&2
+  echo "$want" > "$STAMP"
+fi
+CLANG_DIR="$("$VENV/bin/python" -c 'import clang, os; print(os.path.join(os.path.dirname(clang.__file__), "native"))')"
+GCC_INC="$(gcc -print-file-name=include 2>/dev/null || true)"
+mkdir -p "$ROOT/.cargo"
+cat > "$ROOT/.cargo/config.toml" <<TOML
+# Written by tools/setup.sh (not committed): libclang for bindgen from the project venv.
+[env]
+LIBCLANG_PATH = "$CLANG_DIR"
+BINDGEN_EXTRA_CLANG_ARGS = "-I$GCC_INC"
+TOML
+export LIBCLANG_PATH="$CLANG_DIR"
+export BINDGEN_EXTRA_CLANG_ARGS="-I$GCC_INC"
+export PATH="$VENV/bin:$PATH"

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Runs every test: the Rust workspace (unit, property, Pinocchio and FMI integration tests)
+# and the Python suite under tests/. Sets itself up first (tools/setup.sh).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+source tools/setup.sh
+echo "== cargo test (release) =="
+cargo test --workspace --release
+if compgen -G "tests/test_*.py" > /dev/null; then
+  echo "== pytest =="
+  python -m pytest -q tests
+fi

@@ -1,0 +1,467 @@
+//! One FMU instance: the FMI 2.0 co-simulation state machine over a [`FmuModel`], in safe
+//! Rust. Every method returns `Ok(status)` or `Err(message)`; the C layer (`api`) logs the
+//! message, moves the instance to the error state and returns `fmi2Error`.
+
+use crate::logger::{Logger, CATEGORIES, DISCARD, OK, WARNING};
+use crate::model::{Context, FmuModel};
+use crate::values::{Reader, Values, Writer};
+use fmi_sys::fmi2::fmi2Status;
+use model_description::{Causality, VarType, Variable, Vr};
+use std::ffi::CString;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+    Fatal,
+}
+
+impl Phase {
+    fn code(self) -> u8 {
+        self as u8
+    }
+    fn from_code(c: u8) -> Option<Phase> {
+        use Phase::*;
+        [Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, Fatal].get(c as usize).copied()
+    }
+    pub fn initialized(self) -> bool {
+        !matches!(self, Phase::Instantiated | Phase::InitializationMode)
+    }
+}
+
+pub(crate) const INSTANCE_MAGIC: u64 = 0x464d_4932_4353_494e; // "FMI2CSIN"
+pub(crate) const STATE_MAGIC: &[u8; 8] = b"AMFMUST\0";
+/// Version of the serialized FMU state layout.
+pub const STATE_VERSION: u32 = 1;
+
+pub struct Instance<M: FmuModel> {
+    pub(crate) magic: u64,
+    pub log: Logger,
+    pub phase: Phase,
+    pub time: f64,
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+    pub model: M,
+    pub values: Values,
+    /// Inputs or parameters changed since the outputs were computed.
+    pub dirty: bool,
+    ctx: Context,
+    pub(crate) string_out: Vec<CString>,
+}
+
+fn type_name(t: VarType) -> &'static str {
+    match t {
+        VarType::Real => "Real",
+        VarType::Integer => "Integer",
+        VarType::Boolean => "Boolean",
+        VarType::String => "String",
+    }
+}
+
+pub type R = Result<fmi2Status, String>;
+
+impl<M: FmuModel> Instance<M> {
+    pub fn new(log: Logger, ctx: Context) -> Result<Self, String> {
+        let model = M::new(&ctx)?;
+        Ok(Instance {
+            magic: INSTANCE_MAGIC,
+            log,
+            phase: Phase::Instantiated,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            model,
+            values: Values::from_table(&M::description().table),
+            dirty: true,
+            ctx,
+            string_out: Vec::new(),
+        })
+    }
+
+    fn status(&self) -> fmi2Status {
+        if self.log.warned.replace(false) {
+            WARNING
+        } else {
+            OK
+        }
+    }
+
+    /// Rejects a call that the current phase does not allow.
+    pub fn expect(&self, func: &str, allowed: &[Phase]) -> Result<(), String> {
+        if allowed.contains(&self.phase) {
+            Ok(())
+        } else {
+            Err(format!("{func}: illegal call sequence (the instance is in state {:?})", self.phase))
+        }
+    }
+
+    fn var(&self, func: &str, vr: Vr, ty: VarType) -> Result<&'static Variable, String> {
+        let v = M::description()
+            .table
+            .get(vr)
+            .ok_or_else(|| format!("{func}: unknown value reference {vr}"))?;
+        if v.ty != ty {
+            return Err(format!("{func}: value reference {vr} ('{}') is a {}, not a {}", v.name, type_name(v.ty), type_name(ty)));
+        }
+        Ok(v)
+    }
+
+    const GET_PHASES: [Phase; 4] = [Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated];
+    const SET_PHASES: [Phase; 3] = [Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete];
+
+    /// Runs the model's output update if inputs changed.
+    fn refresh(&mut self, func: &str) -> Result<(), String> {
+        if self.dirty && matches!(self.phase, Phase::InitializationMode | Phase::StepComplete) {
+            let init = self.phase.initialized();
+            self.model
+                .update_outputs(&mut self.values, self.time, init, &self.log)
+                .map_err(|e| format!("{func}: {e}"))?;
+            self.dirty = false;
+        }
+        Ok(())
+    }
+
+    /// Validates a set: phase, vr, type, causality/variability rules. Returns the variable.
+    fn check_set(&self, func: &str, vr: Vr, ty: VarType) -> Result<&'static Variable, String> {
+        let v = self.var(func, vr, ty)?;
+        let ok = if self.phase.initialized() { v.settable_after_init() } else { v.settable_before_init() };
+        if !ok {
+            let what = match v.causality {
+                Causality::Output => "it is an output".to_string(),
+                Causality::Parameter => format!("it is a {:?} parameter and the instance is in state {:?}", v.variability, self.phase).to_lowercase(),
+                _ => format!("its causality is {:?}", v.causality).to_lowercase(),
+            };
+            return Err(format!("{func}: variable '{}' cannot be set: {what}", v.name));
+        }
+        Ok(v)
+    }
+
+    pub fn get_real(&mut self, vrs: &[Vr], out: &mut [f64]) -> R {
+        const F: &str = "fmi2GetReal";
+        self.expect(F, &Self::GET_PHASES)?;
+        for vr in vrs {
+            self.var(F, *vr, VarType::Real)?;
+        }
+        self.refresh(F)?;
+        for (o, vr) in out.iter_mut().zip(vrs) {
+            *o = self.values.real[*vr as usize];
+        }
+        Ok(self.status())
+    }
+
+    pub fn get_integer(&mut self, vrs: &[Vr], out: &mut [i32]) -> R {
+        const F: &str = "fmi2GetInteger";
+        self.expect(F, &Self::GET_PHASES)?;
+        for vr in vrs {
+            self.var(F, *vr, VarType::Integer)?;
+        }
+        self.refresh(F)?;
+        for (o, vr) in out.iter_mut().zip(vrs) {
+            *o = self.values.integer[*vr as usize];
+        }
+        Ok(self.status())
+    }
+
+    pub fn get_boolean(&mut self, vrs: &[Vr], out: &mut [bool]) -> R {
+        const F: &str = "fmi2GetBoolean";
+        self.expect(F, &Self::GET_PHASES)?;
+        for vr in vrs {
+            self.var(F, *vr, VarType::Boolean)?;
+        }
+        self.refresh(F)?;
+        for (o, vr) in out.iter_mut().zip(vrs) {
+            *o = self.values.boolean[*vr as usize];
+        }
+        Ok(self.status())
+    }
+
+    /// Fills `string_out` with the requested strings (the C layer hands out pointers).
+    pub fn get_string(&mut self, vrs: &[Vr]) -> R {
+        const F: &str = "fmi2GetString";
+        self.expect(F, &Self::GET_PHASES)?;
+        for vr in vrs {
+            self.var(F, *vr, VarType::String)?;
+        }
+        self.refresh(F)?;
+        self.string_out.clear();
+        for vr in vrs {
+            let s = &self.values.string[*vr as usize];
+            self.string_out.push(CString::new(s.replace('\0', "")).unwrap());
+        }
+        Ok(self.status())
+    }
+
+    pub fn set_real(&mut self, vrs: &[Vr], vals: &[f64]) -> R {
+        const F: &str = "fmi2SetReal";
+        self.expect(F, &Self::SET_PHASES)?;
+        for (vr, x) in vrs.iter().zip(vals) {
+            let v = self.check_set(F, *vr, VarType::Real)?;
+            if !x.is_finite() {
+                return Err(format!("{F}: value {x} for '{}' is not finite", v.name));
+            }
+            if v.min.is_some_and(|lo| *x < lo) || v.max.is_some_and(|hi| *x > hi) {
+                return Err(format!(
+                    "{F}: value {x} for '{}' is outside [{}, {}]",
+                    v.name,
+                    v.min.unwrap_or(f64::NEG_INFINITY),
+                    v.max.unwrap_or(f64::INFINITY)
+                ));
+            }
+        }
+        for (vr, x) in vrs.iter().zip(vals) {
+            self.values.real[*vr as usize] = *x;
+        }
+        self.dirty |= !vrs.is_empty();
+        Ok(self.status())
+    }
+
+    pub fn set_integer(&mut self, vrs: &[Vr], vals: &[i32]) -> R {
+        const F: &str = "fmi2SetInteger";
+        self.expect(F, &Self::SET_PHASES)?;
+        for (vr, x) in vrs.iter().zip(vals) {
+            let v = self.check_set(F, *vr, VarType::Integer)?;
+            let xf = *x as f64;
+            if v.min.is_some_and(|lo| xf < lo) || v.max.is_some_and(|hi| xf > hi) {
+                return Err(format!("{F}: value {x} for '{}' is outside its [min, max]", v.name));
+            }
+        }
+        for (vr, x) in vrs.iter().zip(vals) {
+            self.values.integer[*vr as usize] = *x;
+        }
+        self.dirty |= !vrs.is_empty();
+        Ok(self.status())
+    }
+
+    pub fn set_boolean(&mut self, vrs: &[Vr], vals: &[bool]) -> R {
+        const F: &str = "fmi2SetBoolean";
+        self.expect(F, &Self::SET_PHASES)?;
+        for vr in vrs {
+            self.check_set(F, *vr, VarType::Boolean)?;
+        }
+        for (vr, x) in vrs.iter().zip(vals) {
+            self.values.boolean[*vr as usize] = *x;
+        }
+        self.dirty |= !vrs.is_empty();
+        Ok(self.status())
+    }
+
+    pub fn set_string(&mut self, vrs: &[Vr], vals: &[String]) -> R {
+        const F: &str = "fmi2SetString";
+        self.expect(F, &Self::SET_PHASES)?;
+        for vr in vrs {
+            self.check_set(F, *vr, VarType::String)?;
+        }
+        for (vr, x) in vrs.iter().zip(vals) {
+            self.values.string[*vr as usize] = x.clone();
+        }
+        self.dirty |= !vrs.is_empty();
+        Ok(self.status())
+    }
+
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> R {
+        const F: &str = "fmi2SetupExperiment";
+        self.expect(F, &[Phase::Instantiated])?;
+        if let Some(t) = tolerance {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(format!("{F}: tolerance {t} must be finite and > 0"));
+            }
+        }
+        if !start.is_finite() {
+            return Err(format!("{F}: startTime {start} is not finite"));
+        }
+        if let Some(s) = stop {
+            if !s.is_finite() || s < start {
+                return Err(format!("{F}: stopTime {s} must be finite and >= startTime {start}"));
+            }
+        }
+        self.start_time = start;
+        self.time = start;
+        self.stop_time = stop;
+        Ok(self.status())
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> R {
+        self.expect("fmi2EnterInitializationMode", &[Phase::Instantiated])?;
+        self.phase = Phase::InitializationMode;
+        self.dirty = true;
+        Ok(self.status())
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> R {
+        const F: &str = "fmi2ExitInitializationMode";
+        self.expect(F, &[Phase::InitializationMode])?;
+        self.model
+            .exit_initialization(&mut self.values, self.time, &self.log)
+            .map_err(|e| format!("{F}: {e}"))?;
+        self.phase = Phase::StepComplete;
+        self.dirty = false;
+        Ok(self.status())
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> R {
+        const F: &str = "fmi2DoStep";
+        self.expect(F, &[Phase::StepComplete])?;
+        if !t.is_finite() || !h.is_finite() {
+            return Err(format!("{F}: currentCommunicationPoint {t} and communicationStepSize {h} must be finite"));
+        }
+        if h <= 0.0 {
+            return Err(format!("{F}: communicationStepSize must be > 0, got {h}"));
+        }
+        let tol = 1e-9 * self.time.abs().max(1.0);
+        if (t - self.time).abs() > tol {
+            return Err(format!("{F}: currentCommunicationPoint {t} does not match the instance time {}", self.time));
+        }
+        if let Some(stop) = self.stop_time {
+            if t + h > stop + 1e-9 * stop.abs().max(1.0) {
+                return Err(format!("{F}: the step to {} passes the stop time {stop}", t + h));
+            }
+        }
+        // Outputs may be stale if inputs changed and nobody asked for them; the step
+        // itself always uses the current values.
+        match self.model.do_step(&mut self.values, t, h, &self.log) {
+            Ok(()) => {
+                self.time = t + h;
+                self.dirty = false;
+                Ok(self.status())
+            }
+            Err(e) => Err(format!("{F}: {e}")),
+        }
+    }
+
+    pub fn terminate(&mut self) -> R {
+        self.expect("fmi2Terminate", &[Phase::StepComplete, Phase::StepFailed, Phase::Error])?;
+        self.phase = Phase::Terminated;
+        Ok(self.status())
+    }
+
+    pub fn reset(&mut self) -> R {
+        self.expect(
+            "fmi2Reset",
+            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated, Phase::Error],
+        )?;
+        self.model = M::new(&self.ctx).map_err(|e| format!("fmi2Reset: {e}"))?;
+        self.values = Values::from_table(&M::description().table);
+        self.phase = Phase::Instantiated;
+        self.time = 0.0;
+        self.start_time = 0.0;
+        self.stop_time = None;
+        self.dirty = true;
+        Ok(self.status())
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> R {
+        const F: &str = "fmi2SetDebugLogging";
+        self.expect(
+            F,
+            &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated, Phase::Error],
+        )?;
+        let mut idx = Vec::with_capacity(categories.len());
+        for c in categories {
+            let i = CATEGORIES
+                .iter()
+                .position(|(n, _)| n == c)
+                .ok_or_else(|| format!("{F}: unknown log category '{c}'"))?;
+            idx.push(i);
+        }
+        if categories.is_empty() {
+            self.log.enabled = [on; CATEGORIES.len()];
+        } else {
+            for i in idx {
+                self.log.enabled[i] = on;
+            }
+        }
+        Ok(self.status())
+    }
+
+    const STATE_PHASES: [Phase; 5] =
+        [Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated];
+
+    /// The complete instance state as a self-describing byte buffer (header, payload, checksum).
+    pub fn save_state(&mut self, func: &str) -> Result<Vec<u8>, String> {
+        self.expect(func, &Self::STATE_PHASES)?;
+        let mut p = Writer::default();
+        p.u8(self.phase.code());
+        p.f64(self.time);
+        p.f64(self.start_time);
+        p.u8(self.stop_time.is_some() as u8);
+        p.f64(self.stop_time.unwrap_or(0.0));
+        p.u8(self.dirty as u8);
+        self.values.save(&mut p);
+        let mut m = Writer::default();
+        self.model.save(&mut m);
+        p.bytes(&m.buf);
+        let guid = &M::description().guid;
+        let mut w = Writer::default();
+        w.buf.extend_from_slice(STATE_MAGIC);
+        w.u32(STATE_VERSION);
+        w.str(guid);
+        w.bytes(&p.buf);
+        w.u64(model_description::fnv1a(&p.buf, 0));
+        Ok(w.buf)
+    }
+
+    /// Checks header, version, GUID and checksum; returns the payload.
+    pub fn check_state(bytes: &[u8]) -> Result<&[u8], String> {
+        let mut r = Reader::new(bytes);
+        let magic = r.buf.get(..8).ok_or("FMU state is truncated")?;
+        if magic != STATE_MAGIC {
+            return Err("buffer is not an FMU state of this FMU (bad magic)".into());
+        }
+        r.buf = &r.buf[8..];
+        let version = r.u32()?;
+        if version != STATE_VERSION {
+            return Err(format!("FMU state has version {version}, this FMU reads version {STATE_VERSION}"));
+        }
+        let guid = r.str()?;
+        if guid != M::description().guid {
+            return Err(format!("FMU state belongs to GUID {guid}, not to this FMU ({})", M::description().guid));
+        }
+        let payload = r.bytes()?;
+        let sum = r.u64()?;
+        r.finish()?;
+        if sum != model_description::fnv1a(payload, 0) {
+            return Err("FMU state is corrupt (checksum mismatch)".into());
+        }
+        Ok(payload)
+    }
+
+    pub fn load_state(&mut self, func: &str, bytes: &[u8]) -> R {
+        self.expect(func, &Self::STATE_PHASES)?;
+        let payload = Self::check_state(bytes).map_err(|e| format!("{func}: {e}"))?;
+        let f = |e: String| format!("{func}: {e}");
+        let mut r = Reader::new(payload);
+        let phase = Phase::from_code(r.u8().map_err(f)?).ok_or_else(|| format!("{func}: FMU state has an unknown phase"))?;
+        let time = r.f64().map_err(f)?;
+        let start = r.f64().map_err(f)?;
+        let has_stop = r.u8().map_err(f)? != 0;
+        let stop = r.f64().map_err(f)?;
+        let dirty = r.u8().map_err(f)? != 0;
+        let mut values = self.values.clone();
+        values.load(&mut r).map_err(f)?;
+        let mbytes = r.bytes().map_err(f)?;
+        r.finish().map_err(f)?;
+        let mut mr = Reader::new(mbytes);
+        self.model.load(&values, &mut mr, phase.initialized()).map_err(f)?;
+        mr.finish().map_err(f)?;
+        self.values = values;
+        self.phase = phase;
+        self.time = time;
+        self.start_time = start;
+        self.stop_time = has_stop.then_some(stop);
+        self.dirty = dirty;
+        Ok(self.status())
+    }
+
+    pub fn last_successful_time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn discard(&self, msg: &str) -> R {
+        self.log.emit(DISCARD, "logStatusWarning", msg);
+        Ok(DISCARD)
+    }
+}

@@ -1,0 +1,58 @@
+//! The FMI 2.0 co-simulation export layer, written once for every FMU of the project.
+//!
+//! A model implements [`FmuModel`] (variable table, initialization, `do_step`, state save /
+//! load); `export_fmu!(MyModel)` in its cdylib crate generates every `fmi2*` C symbol.
+//! The layer implements the state machine, argument and value checks, logging (format
+//! `"%s"`, instance name on every call), panics caught at the boundary, FMU states with a
+//! versioned, checksummed serialization, and the model description from the same table.
+
+pub mod api;
+mod export;
+pub mod instance;
+pub mod logger;
+pub mod model;
+pub mod values;
+
+pub use fmi_sys;
+pub use instance::{Instance, Phase, STATE_VERSION};
+pub use logger::{Logger, CATEGORIES};
+pub use model::{Context, FmuModel};
+pub use model_description;
+pub use values::{Reader, Values, Writer};
+
+use model_description::ModelInfo;
+
+/// Defaults shared by this project's FMUs: units, log categories, capabilities.
+pub fn model_info(identifier: &str, name: &str, description: &str, stop: f64, step: f64) -> ModelInfo {
+    ModelInfo {
+        model_name: name.into(),
+        model_identifier: identifier.into(),
+        description: description.into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        author: "aerial-manipulator FMU project".into(),
+        license: "MIT OR Apache-2.0".into(),
+        generation_tool: concat!("fmi-export ", env!("CARGO_PKG_VERSION")).into(),
+        units: model_description::table::si_units(),
+        log_categories: CATEGORIES.iter().map(|(n, d)| (n.to_string(), d.to_string())).collect(),
+        default_start: 0.0,
+        default_stop: stop,
+        default_step: step,
+        can_get_and_set_fmu_state: true,
+        can_serialize_fmu_state: true,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::api::file_uri_to_path;
+    use std::path::PathBuf;
+
+    #[test]
+    fn file_uris_decode() {
+        assert_eq!(file_uri_to_path("file:///tmp/a%20b/res"), Some(PathBuf::from("/tmp/a b/res")));
+        assert_eq!(file_uri_to_path("file:/tmp/x"), Some(PathBuf::from("/tmp/x")));
+        assert_eq!(file_uri_to_path("file://localhost/tmp/x"), Some(PathBuf::from("/tmp/x")));
+        assert_eq!(file_uri_to_path("file://server/tmp/x"), None);
+        assert_eq!(file_uri_to_path("http://x/y"), None);
+    }
+}

@@ -1,0 +1,82 @@
+//! The importer's logger, called the way hosts expect: format `"%s"` and a pre-formatted
+//! message, the instance name on every call, filtered by the enabled log categories.
+
+use fmi_sys::fmi2::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
+use std::cell::Cell;
+use std::ffi::CString;
+
+/// Log categories every FMU of this crate declares (and `fmi2SetDebugLogging` accepts).
+pub const CATEGORIES: [(&str, &str); 5] = [
+    ("logEvents", "Informational messages: initialization, parameter summaries"),
+    ("logStatusWarning", "Warnings: clamped inputs, guards that engaged, joint-limit violations"),
+    ("logStatusError", "Errors: illegal calls, invalid arguments, invalid parameters"),
+    ("logStatusFatal", "Fatal errors: an internal failure (caught panic); only fmi2FreeInstance remains"),
+    ("logAll", "Everything"),
+];
+
+pub struct Logger {
+    pub(crate) callback: fmi2CallbackLogger,
+    pub(crate) env: fmi2ComponentEnvironment,
+    pub(crate) name: CString,
+    /// Enabled categories (index into CATEGORIES); errors and warnings are always reported.
+    pub(crate) enabled: [bool; CATEGORIES.len()],
+    pub(crate) warned: Cell<bool>,
+}
+
+// The callback and environment pointer belong to the importer, which promises to call an
+// instance from one thread at a time.
+unsafe impl Send for Logger {}
+
+pub(crate) const OK: fmi2Status = fmi_sys::fmi2::fmi2Status_fmi2OK;
+pub(crate) const WARNING: fmi2Status = fmi_sys::fmi2::fmi2Status_fmi2Warning;
+pub(crate) const DISCARD: fmi2Status = fmi_sys::fmi2::fmi2Status_fmi2Discard;
+pub(crate) const ERROR: fmi2Status = fmi_sys::fmi2::fmi2Status_fmi2Error;
+pub(crate) const FATAL: fmi2Status = fmi_sys::fmi2::fmi2Status_fmi2Fatal;
+
+fn cstring(s: &str) -> CString {
+    CString::new(s.replace('\0', "\\0")).unwrap()
+}
+
+impl Logger {
+    pub(crate) fn new(callback: fmi2CallbackLogger, env: fmi2ComponentEnvironment, name: &str, on: bool) -> Self {
+        Logger { callback, env, name: cstring(name), enabled: [on; CATEGORIES.len()], warned: Cell::new(false) }
+    }
+
+    pub(crate) fn emit(&self, status: fmi2Status, category: &str, msg: &str) {
+        let Some(cb) = self.callback else { return };
+        let cat = cstring(category);
+        let m = cstring(msg);
+        // SAFETY: a valid logger from fmi2Instantiate; "%s" consumes exactly one C string.
+        unsafe { cb(self.env, self.name.as_ptr(), status, cat.as_ptr(), c"%s".as_ptr(), m.as_ptr()) };
+    }
+
+    fn on(&self, category: &str) -> bool {
+        let all = self.enabled[CATEGORIES.len() - 1];
+        all || CATEGORIES.iter().position(|(c, _)| *c == category).is_some_and(|i| self.enabled[i])
+    }
+
+    /// An informational message (category `logEvents`), sent only when enabled.
+    pub fn info(&self, msg: &str) {
+        if self.on("logEvents") {
+            self.emit(OK, "logEvents", msg);
+        }
+    }
+
+    /// A warning (category `logStatusWarning`); the current call then returns `fmi2Warning`.
+    pub fn warning(&self, msg: &str) {
+        self.warned.set(true);
+        self.emit(WARNING, "logStatusWarning", msg);
+    }
+
+    pub(crate) fn error(&self, msg: &str) {
+        self.emit(ERROR, "logStatusError", msg);
+    }
+
+    pub(crate) fn fatal(&self, msg: &str) {
+        self.emit(FATAL, "logStatusFatal", msg);
+    }
+
+    pub fn instance_name(&self) -> &str {
+        self.name.to_str().unwrap_or("?")
+    }
+}

@@ -1,0 +1,44 @@
+//! The trait a model implements to become an FMI 2.0 co-simulation FMU.
+
+use crate::logger::Logger;
+use crate::values::{Reader, Values, Writer};
+use model_description::Description;
+use std::path::PathBuf;
+
+/// What the model learns at instantiation.
+#[derive(Clone, Debug)]
+pub struct Context {
+    pub instance_name: String,
+    /// The unpacked `resources/` folder, when the importer gave a `file:` location.
+    pub resources: Option<PathBuf>,
+}
+
+/// A co-simulation model. The FMI layer owns the [`Values`] (indexed by value reference,
+/// start values from the table), validates every call and argument, and calls these hooks
+/// in the order the FMI 2.0 state machine allows. An `Err(message)` becomes `fmi2Error`
+/// with the message logged (name the offending variable in it).
+pub trait FmuModel: Sized + Send + 'static {
+    /// The static description: identifiers, variable table, GUID.
+    fn description() -> &'static Description;
+
+    /// A fresh model (fmi2Instantiate, fmi2Reset). Heavy set-up that depends on parameters
+    /// belongs in [`FmuModel::exit_initialization`].
+    fn new(ctx: &Context) -> Result<Self, String>;
+
+    /// fmi2ExitInitializationMode: validate parameters, build the state, write the outputs.
+    fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String>;
+
+    /// Outputs from the current state and inputs (direct feedthrough), called lazily before
+    /// a get when inputs or parameters changed. `initialized` is false in initialization mode.
+    fn update_outputs(&mut self, v: &mut Values, t: f64, initialized: bool, log: &Logger) -> Result<(), String>;
+
+    /// fmi2DoStep: advance from `t` to `t + h` with the inputs held; write the outputs.
+    fn do_step(&mut self, v: &mut Values, t: f64, h: f64, log: &Logger) -> Result<(), String>;
+
+    /// The model's own state for FMU states (the values are saved by the layer).
+    fn save(&self, w: &mut Writer);
+
+    /// Restores what [`FmuModel::save`] wrote (`initialized` tells whether the saved
+    /// instance had left initialization mode).
+    fn load(&mut self, v: &Values, r: &mut Reader, initialized: bool) -> Result<(), String>;
+}

@@ -54,6 +54,12 @@ fn bench(c: &mut Criterion) {
     g.bench_function("forward_dynamics", |b| {
         b.iter(|| forward_dynamics(&model, &mut data, black_box(&x), black_box(&tau), &[]).unwrap())
     });
+    g.bench_function("aba (forward dynamics)", |b| {
+        b.iter(|| aba(&model, &mut data, black_box(&x), black_box(&tau), &[]).unwrap())
+    });
+    g.bench_function("rk4_step (4 x aba)", |b| {
+        b.iter(|| rk4_step(black_box(&x), 1e-3, |s| aba(&model, &mut data, s, &tau, &[])).unwrap())
+    });
     g.finish();
 }
 

@@ -19,6 +19,13 @@ pub struct Wrench {
     pub moment: Vec3,
 }
 
+impl Wrench {
+    /// The same wrench as a world spatial force (force; moment about the world origin).
+    pub fn to_body_force(&self) -> crate::aba::BodyForce {
+        crate::aba::BodyForce { body: self.body, f: join(&self.force, &(self.moment + self.point.cross(&self.force))) }
+    }
+}
+
 /// `τ += J_pᵀ f + J_ωᵀ m` for a wrench (needs forward_kinematics).
 pub fn add_wrench<const N: usize, const NV: usize>(
     model: &Model<N, NV>,
@@ -27,7 +34,7 @@ pub fn add_wrench<const N: usize, const NV: usize>(
     tau: &mut SVector<f64, NV>,
 ) {
     // the same wrench as a world spatial force about the origin
-    let f = join(&w.force, &(w.moment + w.point.cross(&w.force)));
+    let f = w.to_body_force().f;
     for_each_support_col(model, w.body, |k| tau[k] += data.s(k).dot(&f));
 }
 

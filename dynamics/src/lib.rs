@@ -9,6 +9,7 @@
 //! Call [`forward_kinematics`] first; then any of [`crba`], [`coriolis`], [`gravity`],
 //! [`nonlinear_effects`], [`center_of_mass`], [`ee_jacobian`]; or [`forward_dynamics`].
 
+pub mod aba;
 pub mod com;
 pub mod composite;
 pub mod coriolis;
@@ -20,11 +21,13 @@ pub mod gravity;
 pub mod kinematics;
 pub mod lie;
 pub mod model;
+pub mod rk4;
 pub mod rnea;
 pub mod spatial;
 pub mod state;
 pub mod urdf;
 
+pub use aba::{aba, BodyForce};
 pub use com::{center_of_mass, com_body, ComBody};
 pub use coriolis::coriolis;
 pub use crba::crba;
@@ -35,6 +38,7 @@ pub use gravity::gravity;
 pub use kinematics::forward_kinematics;
 pub use lie::integrate;
 pub use model::{Body, BodyRef, Frame, Inertial, JointKind, Model};
+pub use rk4::rk4_step;
 pub use rnea::{nonlinear_effects, rnea};
 pub use state::State;
 pub use urdf::ModelError;

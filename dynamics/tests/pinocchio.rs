@@ -129,7 +129,9 @@ fn all_quantities_match_pinocchio() {
         let base = Wrench { body: BodyRef::Base, point: x.p, force: v3(&c.f_base), moment: v3(&c.m_base) };
         let ee = ee_wrench(&model, &data, v3(&c.f_ee), v3(&c.m_ee));
         let a = forward_dynamics(&model, &mut data, &x, &tau, &[base, ee]).unwrap();
-        note(&mut worst, "ddq (aba)", rel(&d(&a), &col(&c.ddq)));
+        note(&mut worst, "ddq (crba+chol)", rel(&d(&a), &col(&c.ddq)));
+        let a2 = aba(&model, &mut data, &x, &tau, &[base.to_body_force(), ee.to_body_force()]).unwrap();
+        note(&mut worst, "ddq (aba)", rel(&d(&a2), &col(&c.ddq)));
         for (n, e) in &worst {
             assert!(*e <= TOL, "case {i}: {n} differs from Pinocchio by {e:e} (relative)");
         }

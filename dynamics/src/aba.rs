@@ -27,6 +27,17 @@ pub fn aba<const N: usize, const NV: usize>(
     ext: &[BodyForce],
 ) -> Result<SVector<f64, NV>, SingularMassMatrix> {
     forward_kinematics(model, data, x);
+    aba_after_kinematics(model, data, tau, ext)
+}
+
+/// [`aba`] on kinematics already computed (so that external forces can be placed at
+/// points of the current configuration first).
+pub fn aba_after_kinematics<const N: usize, const NV: usize>(
+    model: &Model<N, NV>,
+    data: &mut Data<N, NV>,
+    tau: &SVector<f64, NV>,
+    ext: &[BodyForce],
+) -> Result<SVector<f64, NV>, SingularMassMatrix> {
     // bias forces p_i = v_i ×* (Y_i v_i) − f_ext,i ; articulated inertias start as Y_i
     let mut pa_base = force_cross(&data.ov_base, &(data.y_base * data.ov_base));
     let mut ia_base = data.y_base;

@@ -75,7 +75,17 @@ pub fn forward_dynamics<const N: usize, const NV: usize>(
     Ok(rhs)
 }
 
-/// Kinetic plus potential energy `½ vᵀ M v + m g e3·x_g` (needs crba and center_of_mass).
+/// Kinetic energy `½ vᵀ M v = ½ Σ v_iᵀ Y_i v_i + ½ Σ armature q̇²` (needs forward_kinematics).
+pub fn kinetic_energy<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &Data<N, NV>) -> f64 {
+    let mut e = data.ov_base.dot(&(data.y_base * data.ov_base));
+    for jx in 0..N {
+        e += data.ov[jx].dot(&(data.y[jx] * data.ov[jx])) + model.armature[jx] * data.v[6 + jx].powi(2);
+    }
+    0.5 * e
+}
+
+/// Kinetic plus potential energy `½ vᵀ M v + m g e3·x_g` (needs forward_kinematics and
+/// center_of_mass).
 pub fn energy<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &Data<N, NV>) -> f64 {
-    0.5 * data.v.dot(&(data.m * data.v)) + model.total_mass * model.gravity * data.com.z
+    kinetic_energy(model, data) + model.total_mass * model.gravity * data.com.z
 }

@@ -222,3 +222,24 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
         Ok(Model::new(robot.name.clone(), root.name.clone(), base, bodies, frames, ee, *armature))
     }
 }
+
+impl crate::AerialManipulator {
+    /// The robot of the `robotDescription` parameter shared by both FMUs: an empty string
+    /// means the URDF bundled in the FMU's `resources/` (or, when the importer did not unpack
+    /// them, the identical copy compiled in); otherwise a path to a URDF file. Returns the
+    /// model and where it came from.
+    pub fn from_description(
+        robot_description: &str,
+        resources: Option<&std::path::Path>,
+        armature: &SVector<f64, 7>,
+    ) -> Result<(Self, String), ModelError> {
+        if robot_description.is_empty() {
+            if let Some(p) = resources.map(|r| r.join("aerial_manipulator.urdf")).filter(|p| p.is_file()) {
+                return Ok((Self::from_urdf_file(&p, crate::EE_FRAME, armature)?, p.display().to_string()));
+            }
+            return Ok((Self::from_urdf_str(crate::BUNDLED_URDF, crate::EE_FRAME, armature)?, "built-in aerial_manipulator.urdf".into()));
+        }
+        let p = std::path::Path::new(robot_description);
+        Ok((Self::from_urdf_file(p, crate::EE_FRAME, armature)?, p.display().to_string()))
+    }
+}

@@ -121,6 +121,9 @@ fn first_three_columns_of_m_are_m_i_hat_rg_jrg() {
         jg.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-hat(&cb.r_g)));
         jg.fixed_view_mut::<3, 7>(0, 6).copy_from(&cb.j_rg);
         assert!((x.r * jg - data.jcom).norm() < 1e-13);
+        // ½ vᵀ M v from the bodies' spatial momenta
+        let ke = 0.5 * x.v.dot(&(data.m * x.v));
+        assert!((kinetic_energy(&model, &data) - ke).abs() < 1e-12 * ke.max(1.0));
         // M is symmetric positive definite
         assert_eq!(data.m, data.m.transpose());
         assert!(data.m.cholesky().is_some());

@@ -19,7 +19,10 @@ pub struct FmuSpec {
 }
 
 /// Every FMU the project ships, plus the FMI layer's test model.
-pub const FMUS: &[FmuSpec] = &[FmuSpec { package: "lag-fmu", model_identifier: "FirstOrderLag", resources: None }];
+pub const FMUS: &[FmuSpec] = &[
+    FmuSpec { package: "fmu-plant", model_identifier: "AerialManipulatorPlant", resources: Some("resources") },
+    FmuSpec { package: "lag-fmu", model_identifier: "FirstOrderLag", resources: None },
+];
 
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().expect("workspace root")

@@ -1,0 +1,324 @@
+//! `AerialManipulatorPlant`: the FMI 2.0 co-simulation FMU of the helicopter + LWR
+//! floating-base dynamics. The physics is [`plant`] (no FMI); [`variables`] is the table;
+//! this file maps values to the plant and back.
+
+pub mod plant;
+pub mod variables;
+
+use dynamics::spatial::{Mat3, Vec3};
+use dynamics::{AerialManipulator, AerialManipulatorState};
+use fmi_export::model_description::{Description, Vr};
+use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
+use nalgebra::SVector;
+use plant::{Clamped, Inputs, Limits, Plant, PlantParams, Rotor};
+use std::path::PathBuf;
+use std::sync::OnceLock;
+use variables::Vrs;
+
+pub const MODEL_IDENTIFIER: &str = "AerialManipulatorPlant";
+
+fn statics() -> &'static (Description, Vrs) {
+    static D: OnceLock<(Description, Vrs)> = OnceLock::new();
+    D.get_or_init(|| {
+        let (t, v) = variables::table();
+        let info = fmi_export::model_info(
+            MODEL_IDENTIFIER,
+            "AerialManipulatorPlant",
+            "Helicopter carrying a 7-DoF KUKA LWR 4+: floating-base rigid-body dynamics (world-frame ABA), \
+             RK4 on SE(3) x R^7, thrust/torque/joint-torque inputs clamped to Table I, external wrenches, \
+             optional rotor gyroscope (Garofalo, Beck, Ott)",
+            20.0,
+            1e-3,
+        );
+        (Description::new(info, t).expect("plant variable table is valid"), v)
+    })
+}
+
+pub fn vrs() -> &'static Vrs {
+    &statics().1
+}
+
+fn v3(v: &Values, vr: Vr) -> Vec3 {
+    Vec3::from_column_slice(v.reals(vr, 3))
+}
+
+fn put3(v: &mut Values, vr: Vr, x: &Vec3) {
+    v.reals_mut(vr, 3).copy_from_slice(x.as_slice());
+}
+
+/// Row-major `R[i,j]`.
+fn m3(v: &Values, vr: Vr) -> Mat3 {
+    Mat3::from_row_slice(v.reals(vr, 9))
+}
+
+fn put_m3(v: &mut Values, vr: Vr, m: &Mat3) {
+    let out = v.reals_mut(vr, 9);
+    for i in 0..3 {
+        for j in 0..3 {
+            out[3 * i + j] = m[(i, j)];
+        }
+    }
+}
+
+/// Reads the inputs.
+pub fn inputs(v: &Values) -> Inputs {
+    let r = vrs();
+    Inputs {
+        thrust: v.real[r.thrust as usize],
+        torque: v3(v, r.torque),
+        tau: SVector::from_column_slice(v.reals(r.tau, 7)),
+        base_force: v3(v, r.base_force),
+        base_moment: v3(v, r.base_moment),
+        ee_force: v3(v, r.ee_force),
+        ee_moment: v3(v, r.ee_moment),
+    }
+}
+
+/// Builds the plant from the parameters, validating them.
+pub fn build_plant(v: &Values, resources: Option<&std::path::Path>) -> Result<(Plant, String), String> {
+    let r = vrs();
+    let armature = SVector::<f64, 7>::from_column_slice(v.reals(r.armature, 7));
+    let (mut model, source) = AerialManipulator::from_description(&v.string[r.robot_description as usize], resources, &armature)
+        .map_err(|e| format!("robotDescription: {e}"))?;
+    model.gravity = v.real[r.gravity as usize];
+    let rb = m3(v, r.base0_r);
+    let orth = (rb.transpose() * rb - Mat3::identity()).amax();
+    let det = rb.determinant();
+    if !(orth <= 1e-9) || !((det - 1.0).abs() <= 1e-9) {
+        return Err(format!(
+            "parameter base0.R is not a rotation matrix: max|R^T R - I| = {orth:.3e}, det(R) = {det:.6} (needs <= 1e-9 and 1)"
+        ));
+    }
+    let limits = Limits {
+        thrust_min: v.real[r.thrust_min as usize],
+        thrust_max: v.real[r.thrust_max as usize],
+        torque: v3(v, r.torque_max),
+        tau: SVector::from_column_slice(v.reals(r.tau_max, 7)),
+    };
+    if limits.thrust_min > limits.thrust_max {
+        return Err(format!(
+            "parameter limits.thrustMin ({}) exceeds limits.thrustMax ({})",
+            limits.thrust_min, limits.thrust_max
+        ));
+    }
+    let mut rotors = Vec::new();
+    if v.boolean[r.gyroscope as usize] {
+        for k in 0..2 {
+            let axis = v3(v, r.rotor_axis[k]);
+            if !(axis.norm() > 1e-9) {
+                return Err(format!("parameter rotor{}.axis is zero", k + 1));
+            }
+            rotors.push(Rotor {
+                inertia: v.real[r.rotor_inertia[k] as usize],
+                speed: v.real[r.rotor_speed[k] as usize],
+                axis: axis.normalize(),
+            });
+        }
+    }
+    let params = PlantParams { limits, rotors, max_step: v.real[r.max_step as usize], substeps: v.integer[r.substeps as usize] as usize };
+    let mut v0 = SVector::<f64, 13>::zeros();
+    v0.fixed_rows_mut::<3>(0).copy_from(&v3(v, r.base0_velocity));
+    v0.fixed_rows_mut::<3>(3).copy_from(&v3(v, r.base0_omega));
+    v0.fixed_rows_mut::<7>(6).copy_from_slice(v.reals(r.qd0, 7));
+    let x0 = AerialManipulatorState {
+        p: v3(v, r.base0_position),
+        r: dynamics::lie::orthonormalize(&rb),
+        q: SVector::from_column_slice(v.reals(r.q0, 7)),
+        v: v0,
+    };
+    Ok((Plant::new(model, params, x0), source))
+}
+
+/// The parameter values a plant was built from (to reuse it when an FMU state with the
+/// same parameters is restored).
+fn parameter_key(v: &Values) -> Values {
+    let mut k = v.clone();
+    for var in &PlantFmu::description().table.vars {
+        if var.causality != fmi_export::model_description::Causality::Parameter {
+            let i = var.vr as usize;
+            (k.real[i], k.integer[i], k.boolean[i]) = (0.0, 0, false);
+            k.string[i].clear();
+        }
+    }
+    k
+}
+
+/// The FMU: the plant plus the bookkeeping of flags and warning episodes.
+pub struct PlantFmu {
+    resources: Option<PathBuf>,
+    plant: Option<Plant>,
+    built_from: Option<Values>,
+    /// Joints currently outside their limits (a warning is logged when an episode starts).
+    outside: [bool; 7],
+    clamped: Clamped,
+}
+
+impl PlantFmu {
+    fn plant(&mut self) -> &mut Plant {
+        self.plant.as_mut().expect("plant built at initialization")
+    }
+
+    /// Writes the feedthrough outputs (applied inputs, clamp flags) from the inputs.
+    fn write_applied(&mut self, v: &mut Values) {
+        let r = vrs();
+        let (a, c) = self.plant().clamp(&inputs(v));
+        v.real[r.applied_thrust as usize] = a.thrust;
+        put3(v, r.applied_torque, &a.torque);
+        v.reals_mut(r.applied_tau, 7).copy_from_slice(a.tau.as_slice());
+        v.boolean[r.clamp_thrust as usize] = c.thrust;
+        v.boolean[r.clamp_torque as usize] = c.torque;
+        v.boolean[r.clamp_tau as usize] = c.tau;
+    }
+
+    /// Writes every output of the current state.
+    fn write_state(&mut self, v: &mut Values) {
+        let r = vrs();
+        let o = self.plant().outputs();
+        let x = self.plant().x;
+        put3(v, r.base_position, &x.p);
+        put_m3(v, r.base_r, &x.r);
+        put3(v, r.base_velocity, &x.v_b());
+        put3(v, r.base_omega, &x.omega_b());
+        v.reals_mut(r.q, 7).copy_from_slice(x.q.as_slice());
+        v.reals_mut(r.qd, 7).copy_from_slice(x.v.fixed_rows::<7>(6).as_slice());
+        put3(v, r.com_position, &o.com);
+        put3(v, r.com_velocity, &o.com_velocity);
+        put3(v, r.ee_position, &o.ee_position);
+        put_m3(v, r.ee_r, &o.ee_r);
+        v.real[r.energy as usize] = o.energy;
+        let viol = self.plant().joint_limit_violations();
+        for k in 0..7 {
+            v.boolean[r.joint_limit as usize + k] = viol[k];
+        }
+        self.write_applied(v);
+    }
+
+    fn report(&mut self, t: f64, clamped: Clamped, log: &Logger) {
+        let viol = self.plant().joint_limit_violations();
+        for k in 0..7 {
+            if viol[k] && !self.outside[k] {
+                let p = self.plant();
+                let b = &p.model.bodies[k];
+                log.warning(&format!(
+                    "joint {} (q[{}]) = {:.1} deg left its limits [{:.0}, {:.0}] deg at t = {t:.3} s (reported, not enforced)",
+                    b.joint_name,
+                    k + 1,
+                    p.x.q[k].to_degrees(),
+                    b.lower.to_degrees(),
+                    b.upper.to_degrees()
+                ));
+            }
+        }
+        self.outside = viol;
+        let was = self.clamped;
+        for (now, before, what) in [
+            (clamped.thrust, was.thrust, "thrust"),
+            (clamped.torque, was.torque, "torque"),
+            (clamped.tau, was.tau, "tau"),
+        ] {
+            if now && !before {
+                log.info(&format!("input {what} clamped to its limits from t = {t:.3} s"));
+            }
+        }
+        self.clamped = clamped;
+    }
+}
+
+impl FmuModel for PlantFmu {
+    fn description() -> &'static Description {
+        &statics().0
+    }
+
+    fn new(ctx: &Context) -> Result<Self, String> {
+        Ok(PlantFmu {
+            resources: ctx.resources.clone(),
+            plant: None,
+            built_from: None,
+            outside: [false; 7],
+            clamped: Clamped::default(),
+        })
+    }
+
+    fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String> {
+        let (plant, source) = build_plant(v, self.resources.as_deref())?;
+        log.info(&format!(
+            "robot '{}' from {source}: {} joints, total mass {:.3} kg, gyroscope {}",
+            plant.model.name,
+            plant.model.bodies.len(),
+            plant.model.total_mass,
+            if plant.params.rotors.is_empty() { "off" } else { "on" }
+        ));
+        self.plant = Some(plant);
+        self.built_from = Some(parameter_key(v));
+        self.outside = [false; 7];
+        let clamped = self.plant().clamp(&inputs(v)).1;
+        self.report(t0, clamped, log);
+        self.write_state(v);
+        Ok(())
+    }
+
+    fn update_outputs(&mut self, v: &mut Values, _t: f64, initialized: bool, _log: &Logger) -> Result<(), String> {
+        if !initialized {
+            // initial unknowns: from the parameters as they are now
+            self.plant = Some(build_plant(v, self.resources.as_deref())?.0);
+            self.write_state(v);
+            self.plant = None;
+        } else {
+            self.write_applied(v);
+        }
+        Ok(())
+    }
+
+    fn do_step(&mut self, v: &mut Values, t: f64, h: f64, log: &Logger) -> Result<(), String> {
+        let u = inputs(v);
+        let clamped = self.plant().step(&u, h).map_err(|e| format!("at t = {t} s: {e}"))?;
+        self.report(t + h, clamped, log);
+        self.write_state(v);
+        Ok(())
+    }
+
+    fn save(&self, w: &mut Writer) {
+        match &self.plant {
+            None => w.u8(0),
+            Some(p) => {
+                w.u8(1);
+                w.f64s(p.x.p.as_slice());
+                w.f64s(p.x.r.as_slice());
+                w.f64s(p.x.q.as_slice());
+                w.f64s(p.x.v.as_slice());
+            }
+        }
+        for b in self.outside {
+            w.u8(b as u8);
+        }
+        w.u8(self.clamped.thrust as u8);
+        w.u8(self.clamped.torque as u8);
+        w.u8(self.clamped.tau as u8);
+    }
+
+    fn load(&mut self, v: &Values, r: &mut Reader, _initialized: bool) -> Result<(), String> {
+        if r.u8()? == 1 {
+            let mut x = AerialManipulatorState::zero();
+            r.f64s(x.p.as_mut_slice())?;
+            r.f64s(x.r.as_mut_slice())?;
+            r.f64s(x.q.as_mut_slice())?;
+            r.f64s(x.v.as_mut_slice())?;
+            // the parameters in the saved values define the plant
+            let key = parameter_key(v);
+            if self.plant.is_none() || self.built_from.as_ref() != Some(&key) {
+                self.plant = Some(build_plant(v, self.resources.as_deref())?.0);
+                self.built_from = Some(key);
+            }
+            self.plant().x = x;
+        } else {
+            self.plant = None;
+        }
+        for b in self.outside.iter_mut() {
+            *b = r.u8()? != 0;
+        }
+        self.clamped = Clamped { thrust: r.u8()? != 0, torque: r.u8()? != 0, tau: r.u8()? != 0 };
+        Ok(())
+    }
+}
+
+fmi_export::export_fmu!(PlantFmu);

@@ -4,9 +4,9 @@
 
 use crate::data::Data;
 use crate::forward_dynamics::SingularMassMatrix;
-use crate::kinematics::forward_kinematics;
+use crate::kinematics::forward_kinematics_no_derivatives;
 use crate::model::{BodyRef, Model};
-use crate::spatial::{ang, force_cross, hat, join, lin, Mat6, Vec6};
+use crate::spatial::{ang, force_cross, hat, join, lin, motion_cross, Mat6, Vec6};
 use crate::state::State;
 use nalgebra::SVector;
 
@@ -26,12 +26,12 @@ pub fn aba<const N: usize, const NV: usize>(
     tau: &SVector<f64, NV>,
     ext: &[BodyForce],
 ) -> Result<SVector<f64, NV>, SingularMassMatrix> {
-    forward_kinematics(model, data, x);
+    forward_kinematics_no_derivatives(model, data, x);
     aba_after_kinematics(model, data, tau, ext)
 }
 
 /// [`aba`] on kinematics already computed (so that external forces can be placed at
-/// points of the current configuration first).
+/// points of the current configuration first); `dj` is not needed.
 pub fn aba_after_kinematics<const N: usize, const NV: usize>(
     model: &Model<N, NV>,
     data: &mut Data<N, NV>,
@@ -45,7 +45,8 @@ pub fn aba_after_kinematics<const N: usize, const NV: usize>(
     for jx in 0..N {
         pa[jx] = force_cross(&data.ov[jx], &(data.y[jx] * data.ov[jx]));
     }
-    data.yc = data.y; // articulated inertias (reusing the composite buffers)
+    // children's articulated contributions, accumulated into the parent's slot of `yc`
+    let mut touched = [false; N];
     for e in ext {
         match e.body {
             BodyRef::Base => pa_base -= e.f,
@@ -59,12 +60,12 @@ pub fn aba_after_kinematics<const N: usize, const NV: usize>(
     for jx in (0..N).rev() {
         let col = 6 + jx;
         let s = data.s(col);
-        let ia = data.yc[jx];
+        let ia = if touched[jx] { data.y[jx] + data.yc[jx] } else { data.y[jx] };
         let u = ia * s;
         let d = s.dot(&u) + model.armature[jx];
         let di = 1.0 / d;
         let us = tau[col] - s.dot(&pa[jx]);
-        c[jx] = data.ds(col) * data.v[col];
+        c[jx] = motion_cross(&data.ov[jx], &s) * data.v[col];
         let ia_a: Mat6 = ia - u * u.transpose() * di;
         let pa_a = pa[jx] + ia_a * c[jx] + u * (us * di);
         u_vec[jx] = u;
@@ -76,7 +77,12 @@ pub fn aba_after_kinematics<const N: usize, const NV: usize>(
                 pa_base += pa_a;
             }
             BodyRef::Link(k) => {
-                data.yc[k] += ia_a;
+                if touched[k] {
+                    data.yc[k] += ia_a;
+                } else {
+                    data.yc[k] = ia_a;
+                    touched[k] = true;
+                }
                 pa[k] += pa_a;
             }
         }

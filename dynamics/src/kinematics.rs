@@ -3,7 +3,7 @@
 
 use crate::data::Data;
 use crate::model::{BodyRef, JointKind, Model};
-use crate::spatial::{axis_angle, hat, join, motion_cross, spatial_inertia, Mat3, Vec3, Vec6};
+use crate::spatial::{hat, join, motion_cross, spatial_inertia, Mat3, Vec3, Vec6};
 use crate::state::State;
 
 /// Fills `base_r`, `base_p`, `r`, `p`, `ov_base`, `ov`, `j`, `dj`, `y_base`, `y`.
@@ -11,6 +11,25 @@ pub fn forward_kinematics<const N: usize, const NV: usize>(
     model: &Model<N, NV>,
     data: &mut Data<N, NV>,
     x: &State<N, NV>,
+) {
+    kinematics(model, data, x, true)
+}
+
+/// [`forward_kinematics`] without `dj` (what the articulated-body algorithm needs).
+pub fn forward_kinematics_no_derivatives<const N: usize, const NV: usize>(
+    model: &Model<N, NV>,
+    data: &mut Data<N, NV>,
+    x: &State<N, NV>,
+) {
+    kinematics(model, data, x, false)
+}
+
+#[inline(always)]
+fn kinematics<const N: usize, const NV: usize>(
+    model: &Model<N, NV>,
+    data: &mut Data<N, NV>,
+    x: &State<N, NV>,
+    derivatives: bool,
 ) {
     let (rb, pb) = (x.r, x.p);
     data.v = x.v;
@@ -29,9 +48,11 @@ pub fn forward_kinematics<const N: usize, const NV: usize>(
         ov += data.s(k) * x.v[k];
     }
     data.ov_base = ov;
-    for k in 0..6 {
-        let d = motion_cross(&ov, &data.s(k));
-        data.dj.fixed_view_mut::<6, 1>(0, k).copy_from(&d);
+    if derivatives {
+        for k in 0..6 {
+            let d = motion_cross(&ov, &data.s(k));
+            data.dj.fixed_view_mut::<6, 1>(0, k).copy_from(&d);
+        }
     }
     let bi = &model.base;
     data.y_base = spatial_inertia(bi.mass, &(pb + rb * bi.com), &(rb * bi.inertia * rb.transpose()));
@@ -41,12 +62,28 @@ pub fn forward_kinematics<const N: usize, const NV: usize>(
             BodyRef::Base => (rb, pb, data.ov_base),
             BodyRef::Link(k) => (data.r[k], data.p[k], data.ov[k]),
         };
-        let rj0: Mat3 = rp * body.placement_r;
+        let rj0: Mat3 = if body.placement_identity { rp } else { rp * body.placement_r };
         let pj0 = pp + rp * body.placement_p;
         let a = rj0 * body.axis; // world axis (invariant under the joint's own motion)
         let qj = x.q[jx];
         let (rj, pj, s) = match body.kind {
-            JointKind::Revolute => (rj0 * axis_angle(&body.axis, qj), pj0, join(&pj0.cross(&a), &a)),
+            JointKind::Revolute => {
+                let (sn, cs) = qj.sin_cos();
+                let rj = match body.aligned {
+                    // R · rot(±e_k, q): only the two other columns mix
+                    Some((k, sign)) => {
+                        let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+                        let sn = sn * sign;
+                        let (ci, cj) = (rj0.column(i).into_owned(), rj0.column(j).into_owned());
+                        let mut r = rj0;
+                        r.set_column(i, &(ci * cs + cj * sn));
+                        r.set_column(j, &(cj * cs - ci * sn));
+                        r
+                    }
+                    None => rj0 * (Mat3::identity() + body.axis_hat * sn + body.axis_hat2 * (1.0 - cs)),
+                };
+                (rj, pj0, join(&pj0.cross(&a), &a))
+            }
             JointKind::Prismatic => (rj0, pj0 + a * qj, join(&a, &Vec3::zeros())),
         };
         let ovj = ovp + s * x.v[6 + jx];
@@ -54,7 +91,9 @@ pub fn forward_kinematics<const N: usize, const NV: usize>(
         data.p[jx] = pj;
         data.ov[jx] = ovj;
         data.j.fixed_view_mut::<6, 1>(0, 6 + jx).copy_from(&s);
-        data.dj.fixed_view_mut::<6, 1>(0, 6 + jx).copy_from(&motion_cross(&ovj, &s));
+        if derivatives {
+            data.dj.fixed_view_mut::<6, 1>(0, 6 + jx).copy_from(&motion_cross(&ovj, &s));
+        }
         let bi = &body.inertial;
         data.y[jx] = spatial_inertia(bi.mass, &(pj + rj * bi.com), &(rj * bi.inertia * rj.transpose()));
     }

@@ -62,6 +62,13 @@ pub struct Body {
     pub kind: JointKind,
     /// Unit joint axis in the joint frame.
     pub axis: Vec3,
+    /// `hat(axis)` and `hat(axis)²` (for Rodrigues without products at run time).
+    pub axis_hat: Mat3,
+    pub axis_hat2: Mat3,
+    /// `Some((k, sign))` when the axis is `sign · e_k` (a column rotation replaces Rodrigues).
+    pub aligned: Option<(usize, f64)>,
+    /// The joint placement rotation is the identity.
+    pub placement_identity: bool,
     /// Joint frame relative to the parent body frame (at `q = 0`, the body frame).
     pub placement_r: Mat3,
     pub placement_p: Vec3,

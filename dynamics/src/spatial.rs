@@ -90,15 +90,29 @@ pub fn force_cross_matrix_bar(h: &Vec6) -> Mat6 {
 
 /// World-frame spatial inertia (6×6, `[linear; angular]`) of a body with mass `m`,
 /// centre of mass `c` and rotational inertia `ic` about the CoM, both in world coordinates.
+#[inline]
 pub fn spatial_inertia(m: f64, c: &Vec3, ic: &Mat3) -> Mat6 {
-    let ch = hat(c);
-    let mch = ch * m;
-    let mut y = Mat6::zeros();
-    y.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Mat3::identity() * m));
-    y.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-mch));
-    y.fixed_view_mut::<3, 3>(3, 0).copy_from(&mch);
-    y.fixed_view_mut::<3, 3>(3, 3).copy_from(&(ic - mch * ch));
-    y
+    let (x, y, z) = (c.x, c.y, c.z);
+    let (mx, my, mz) = (m * x, m * y, m * z);
+    // I_c − m hat(c)² = I_c + m (|c|² I − c cᵀ)
+    let (xx, yy, zz) = (mx * x, my * y, mz * z);
+    let (xy, xz, yz) = (mx * y, mx * z, my * z);
+    let i00 = ic[(0, 0)] + yy + zz;
+    let i11 = ic[(1, 1)] + xx + zz;
+    let i22 = ic[(2, 2)] + xx + yy;
+    let i01 = ic[(0, 1)] - xy;
+    let i02 = ic[(0, 2)] - xz;
+    let i12 = ic[(1, 2)] - yz;
+    #[rustfmt::skip]
+    let out = Mat6::new(
+        m,   0.0, 0.0, 0.0,  mz, -my,
+        0.0, m,   0.0, -mz, 0.0,  mx,
+        0.0, 0.0, m,    my, -mx, 0.0,
+        0.0, -mz,  my, i00, i01, i02,
+        mz,  0.0, -mx, i01, i11, i12,
+        -my,  mx, 0.0, i02, i12, i22,
+    );
+    out
 }
 
 /// Rotation by `angle` about the unit vector `axis` (Rodrigues).

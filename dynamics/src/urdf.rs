@@ -178,6 +178,13 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
                         parent: body,
                         kind,
                         axis: axis.normalize(),
+                        axis_hat: crate::spatial::hat(&axis.normalize()),
+                        axis_hat2: crate::spatial::hat(&axis.normalize()) * crate::spatial::hat(&axis.normalize()),
+                        aligned: {
+                            let a = axis.normalize();
+                            (0..3).find(|&k| (a[k].abs() - 1.0).abs() < 1e-15).map(|k| (k, a[k].signum()))
+                        },
+                        placement_identity: pr == Mat3::identity(),
                         placement_r: pr,
                         placement_p: pp,
                         inertial,

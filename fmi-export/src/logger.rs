@@ -42,6 +42,11 @@ impl Logger {
         Logger { callback, env, name: cstring(name), enabled: [on; CATEGORIES.len()], warned: Cell::new(false) }
     }
 
+    /// A logger that drops every message (for in-process use: benchmarks, tests).
+    pub fn silent(name: &str) -> Self {
+        Self::new(None, std::ptr::null_mut(), name, false)
+    }
+
     pub(crate) fn emit(&self, status: fmi2Status, category: &str, msg: &str) {
         let Some(cb) = self.callback else { return };
         let cat = cstring(category);

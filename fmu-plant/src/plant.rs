@@ -92,9 +92,6 @@ pub struct Outputs {
     pub ee_position: Vec3,
     pub ee_r: Mat3,
     pub energy: f64,
-    /// Linear momentum (world) and angular momentum about the CoM (world).
-    pub linear_momentum: Vec3,
-    pub angular_momentum: Vec3,
 }
 
 pub struct Plant {
@@ -153,7 +150,7 @@ impl Plant {
         x: &AerialManipulatorState,
         a: &Inputs,
     ) -> Result<V13, SingularMassMatrix> {
-        forward_kinematics(model, data, x);
+        dynamics::kinematics::forward_kinematics_no_derivatives(model, data, x);
         let mut tau = V13::zeros();
         tau[2] = a.thrust; // body z force
         let gyro = -x.omega_b().cross(rotor_momentum);
@@ -191,22 +188,26 @@ impl Plant {
         center_of_mass(model, data);
         let fr = &model.frames[model.ee];
         let (rk, pk) = dynamics::kinematics::body_placement(data, fr.body);
-        let energy = energy(model, data);
-        // world spatial momentum about the origin
-        let mut hm = data.y_base * data.ov_base;
-        for jx in 0..7 {
-            hm += data.y[jx] * data.ov[jx];
-        }
-        let (hl, ha) = (dynamics::spatial::lin(&hm), dynamics::spatial::ang(&hm));
         Outputs {
             com: data.com,
             com_velocity: data.com_velocity,
             ee_position: pk + rk * fr.p,
             ee_r: rk * fr.r,
-            energy,
-            linear_momentum: hl,
-            angular_momentum: ha - data.com.cross(&hl),
+            energy: energy(model, data),
         }
+    }
+
+    /// Linear momentum and angular momentum about the CoM, world frame (rotor spin excluded).
+    pub fn momenta(&mut self) -> (Vec3, Vec3) {
+        let (model, data) = (&self.model, &mut *self.data);
+        forward_kinematics(model, data, &self.x);
+        center_of_mass(model, data);
+        let mut hm = data.y_base * data.ov_base;
+        for jx in 0..7 {
+            hm += data.y[jx] * data.ov[jx];
+        }
+        let (hl, ha) = (dynamics::spatial::lin(&hm), dynamics::spatial::ang(&hm));
+        (hl, ha - data.com.cross(&hl))
     }
 
     /// Indices of the joints outside their URDF limits.

@@ -23,13 +23,15 @@ fn moving_state() -> AerialManipulatorState {
 fn free_flight_conserves_energy_and_momenta() {
     let mut plant = Plant::new(model(0.0), PlantParams::default(), moving_state());
     let o0 = plant.outputs();
+    let (p0, l0) = plant.momenta();
     let (mut de, mut dp, mut dl): (f64, f64, f64) = (0.0, 0.0, 0.0);
     for _ in 0..10_000 {
         plant.step(&Inputs::default(), 1e-3).unwrap();
         let o = plant.outputs();
+        let (p, l) = plant.momenta();
         de = de.max((o.energy - o0.energy).abs() / o0.energy.abs());
-        dp = dp.max((o.linear_momentum - o0.linear_momentum).norm() / o0.linear_momentum.norm());
-        dl = dl.max((o.angular_momentum - o0.angular_momentum).norm() / o0.angular_momentum.norm());
+        dp = dp.max((p - p0).norm() / p0.norm());
+        dl = dl.max((l - l0).norm() / l0.norm());
     }
     let r = plant.x.r;
     eprintln!("10 s free flight at 1 ms: energy drift {de:.2e}, linear momentum {dp:.2e}, angular momentum {dl:.2e}");

@@ -1,0 +1,286 @@
+//! The complete law: dynamics quantities → decoupling (3)–(7) → CoM loop (10)–(13) →
+//! attitude (14)–(16) → task (17)–(20) → assembly (8), (22) → saturation.
+
+use crate::attitude::{attitude_control, AttitudeGains, AttitudeOut};
+use crate::com_control::{com_control, ComGains, ComOut};
+use crate::decoupling::{decouple, Decoupling};
+use crate::orientation::{orientation_error, OrientationError};
+use crate::reference::{RefSample, ReferenceParams};
+use crate::types::*;
+use dynamics::*;
+
+/// Index of `q3` in `v`.
+const Q3: usize = 6 + 2;
+
+/// Task gains (Table II).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskGains {
+    pub ky: V7,
+    pub kz: M7,
+}
+
+impl Default for TaskGains {
+    fn default() -> Self {
+        TaskGains { ky: V7::from_column_slice(&[30.0, 30.0, 30.0, 10.0, 10.0, 10.0, 7.0]), kz: M7::identity() * 30.0 }
+    }
+}
+
+/// Actuator limits the controller saturates its output to (Table I).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    pub thrust_min: f64,
+    pub thrust_max: f64,
+    pub torque: V3,
+    pub tau: V7,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            thrust_min: scenario::THRUST_MIN,
+            thrust_max: scenario::THRUST_MAX,
+            torque: V3::repeat(scenario::TORQUE_MAX),
+            tau: V7::from(scenario::TAU_MAX),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerParams {
+    pub com: ComGains,
+    pub attitude: AttitudeGains,
+    pub task: TaskGains,
+    pub limits: Limits,
+    pub saturate: bool,
+    pub reference: ReferenceParams,
+    /// Above this 2-norm condition number of J3, a damped inverse replaces J3⁻¹ (Assumption 1).
+    pub cond_max: f64,
+    /// Floor on ‖f_d‖, N (Assumption 2).
+    pub thrust_floor: f64,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        ControllerParams {
+            com: ComGains::default(),
+            attitude: AttitudeGains::default(),
+            task: TaskGains::default(),
+            limits: Limits::default(),
+            saturate: true,
+            reference: ReferenceParams::default(),
+            cond_max: 1e4,
+            thrust_floor: 1.0,
+        }
+    }
+}
+
+/// Everything one evaluation produces (commands, errors, references, flags).
+#[derive(Clone, Debug)]
+pub struct ControlOutput {
+    /// Saturated commands.
+    pub thrust: f64,
+    pub torque: V3,
+    pub tau: V7,
+    /// The generalized force `Tᵀu' = [f e3; μ; τ]` before saturation (entries 0, 1 vanish).
+    pub generalized: V13,
+    pub saturated: bool,
+    pub singular: bool,
+    pub thrust_guard: bool,
+    pub heading_guard: bool,
+    pub cond_j3: f64,
+    pub reference: RefSample,
+    pub com: ComOut,
+    pub attitude: AttitudeOut,
+    pub orientation: OrientationError,
+    /// Task error `ỹ`, its rate, `z̃`, `z_d`, `ż_d`, `ρ`.
+    pub y_err: V7,
+    pub y_err_dot: V7,
+    pub z_err: V7,
+    pub z_d: V7,
+    pub z_d_dot: V7,
+    pub rho: V7,
+    pub ee_position: V3,
+    pub ee_r: M3,
+}
+
+/// The controller: an immutable model and parameters, and a preallocated workspace.
+pub struct Controller {
+    pub model: AerialManipulator,
+    pub params: ControllerParams,
+    data: Box<AerialManipulatorData>,
+    lambda_bar_inv: M3,
+}
+
+/// Task Jacobian rows: `[J_ee (6 rows); e_q3ᵀ]`.
+fn task_jacobian(jee: &SMatrix6x13) -> M7x13 {
+    let mut j = M7x13::zeros();
+    j.fixed_view_mut::<6, 13>(0, 0).copy_from(jee);
+    j[(6, Q3)] = 1.0;
+    j
+}
+
+type SMatrix6x13 = nalgebra::SMatrix<f64, 6, 13>;
+
+/// Why an evaluation failed (never NaN out: the caller reports it).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ControlError {
+    NonFiniteState,
+    SingularMassMatrix,
+    NonFiniteOutput,
+}
+
+impl std::fmt::Display for ControlError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ControlError::NonFiniteState => write!(f, "the measured state is not finite"),
+            ControlError::SingularMassMatrix => write!(f, "the mass matrix or Λ is not positive definite"),
+            ControlError::NonFiniteOutput => write!(f, "the control law produced a non-finite value"),
+        }
+    }
+}
+
+impl Controller {
+    pub fn new(model: AerialManipulator, params: ControllerParams) -> Option<Self> {
+        let lambda_bar_inv = params.attitude.lambda_bar.try_inverse()?;
+        let data = Box::new(AerialManipulatorData::new(&model));
+        Some(Controller { model, params, data, lambda_bar_inv })
+    }
+
+    /// The dynamics quantities and the decoupling at state `x` (also used by the tests).
+    pub fn decoupling(&mut self, x: &AerialManipulatorState) -> Option<Decoupling> {
+        let (model, data) = (&self.model, &mut *self.data);
+        forward_kinematics(model, data, x);
+        crba(model, data);
+        coriolis(model, data);
+        center_of_mass(model, data);
+        ee_jacobian(model, data);
+        decouple(model, data)
+    }
+
+    pub fn data(&self) -> &AerialManipulatorData {
+        &self.data
+    }
+
+    /// One evaluation of the law at time `t` for the measured state `x`.
+    pub fn evaluate(&mut self, t: f64, x: &AerialManipulatorState) -> Result<ControlOutput, ControlError> {
+        if !x.is_finite() {
+            return Err(ControlError::NonFiniteState);
+        }
+        let d = self.decoupling(x).ok_or(ControlError::SingularMassMatrix)?;
+        let p = &self.params;
+        let data = &*self.data;
+        let m = d.m;
+        let r = p.reference.eval(t);
+        let (r_b, w_b) = (x.r, x.omega_b());
+        // CoM loop and desired attitude
+        let com = com_control(&p.com, m, self.model.gravity, &data.com, &data.com_velocity, &r_b, &w_b, &r, p.thrust_floor);
+        // attitude (16)
+        let att = attitude_control(
+            &p.attitude,
+            &self.lambda_bar_inv,
+            &r_b,
+            &w_b,
+            &com.r_d,
+            &com.big_omega_d,
+            &com.big_omega_d_dot,
+            &d.lambda22,
+            &d.gamma22,
+        );
+        // task (17)–(20)
+        let jt = task_jacobian(&data.jee);
+        let mut djt = M7x13::zeros();
+        djt.fixed_view_mut::<6, 13>(0, 0).copy_from(&data.djee);
+        let zt = d.z.transpose();
+        let j1 = jt * d.s1;
+        let j2 = jt * d.s2;
+        let j3 = jt * zt;
+        let dj1 = djt * d.s1 + jt * d.s1dot;
+        let dj2 = djt * d.s2 + jt * d.s2dot;
+        let dj3 = djt * zt + jt * d.zdot.transpose();
+        let ydot = jt * x.v; // [ṗ_e; ω_e; q̇3]
+        let ori = orientation_error(&data.ee_r, &r.r_ed, &ydot.fixed_rows::<3>(3).into_owned(), &r.w_ed);
+        let mut y_err = V7::zeros();
+        y_err.fixed_rows_mut::<3>(0).copy_from(&(data.ee_p - r.x_ed[0]));
+        y_err.fixed_rows_mut::<3>(3).copy_from(&ori.e);
+        y_err[6] = x.q[2];
+        let mut yd_dot = V7::zeros();
+        yd_dot.fixed_rows_mut::<3>(0).copy_from(&r.x_ed[1]);
+        yd_dot.fixed_rows_mut::<3>(3).copy_from(&r.w_ed);
+        let mut yd_ddot = V7::zeros();
+        yd_ddot.fixed_rows_mut::<3>(0).copy_from(&r.x_ed[2]);
+        yd_ddot.fixed_rows_mut::<3>(3).copy_from(&r.dw_ed);
+        let mut y_err_dot = V7::zeros();
+        y_err_dot.fixed_rows_mut::<3>(0).copy_from(&(ydot.fixed_rows::<3>(0) - r.x_ed[1]));
+        y_err_dot.fixed_rows_mut::<3>(3).copy_from(&ori.e_dot);
+        y_err_dot[6] = x.v[Q3];
+        let ky = &p.task.ky;
+        let rho = d.n * x.v;
+        let z = j3 * rho;
+        let v_g = data.com_velocity;
+        let z_d = yd_dot - j1 * v_g - j2 * w_b - ky.component_mul(&y_err);
+        let z_err = z - z_d;
+        let z_d_dot = yd_ddot - j1 * com.a_g - dj1 * v_g - j2 * att.w_b_dot_cmd - dj2 * w_b - ky.component_mul(&y_err_dot);
+        // J3⁻¹ (Assumption 1): LU solve, or a damped inverse when ill-conditioned
+        let sv = j3.singular_values();
+        let (smax, smin) = (sv.max(), sv.min());
+        let cond_j3 = if smin > 0.0 { smax / smin } else { f64::INFINITY };
+        let singular = !(cond_j3 <= p.cond_max);
+        let j3inv = if singular {
+            let lam2 = (smax / p.cond_max).powi(2);
+            (j3.transpose() * j3 + M7::identity() * lam2).try_inverse().unwrap_or_else(M7::zeros) * j3.transpose()
+        } else {
+            j3.lu().try_inverse().ok_or(ControlError::SingularMassMatrix)?
+        };
+        // u3 = J3ᵀ(Λ_z ż_d + Γ_z z_d − K_z z̃) = Λ33 J3⁻¹ ż_d + (Γ33 − Λ33 J3⁻¹ J̇3) J3⁻¹ z_d − J3ᵀ K_z z̃
+        let w1 = j3inv * z_d;
+        let u3 = d.lambda33 * (j3inv * z_d_dot - j3inv * (dj3 * w1)) + d.gamma33 * w1 - j3.transpose() * (p.task.kz * z_err);
+        // (8) and (22): generalized force Tᵀu' = J_gᵀu'1 + J_bωᵀu'2 + Nᵀu'3
+        let up1 = r_b * V3::z() * com.u1;
+        let up2 = d.gamma23 * rho + att.u2;
+        let up3 = -d.gamma23.transpose() * w_b + u3;
+        let mut gen = data.jcom.transpose() * up1 + d.n.transpose() * up3;
+        for k in 0..3 {
+            gen[3 + k] += up2[k];
+        }
+        if !gen.iter().all(|v| v.is_finite()) {
+            return Err(ControlError::NonFiniteOutput);
+        }
+        // saturation to the actuator limits
+        let l = &p.limits;
+        let mut sat = false;
+        let mut clamp = |v: f64, lo: f64, hi: f64| {
+            if p.saturate && (v < lo || v > hi) {
+                sat = true;
+                v.clamp(lo, hi)
+            } else {
+                v
+            }
+        };
+        let thrust = clamp(gen[2], l.thrust_min, l.thrust_max);
+        let torque = V3::from_fn(|k, _| clamp(gen[3 + k], -l.torque[k], l.torque[k]));
+        let tau = V7::from_fn(|k, _| clamp(gen[6 + k], -l.tau[k], l.tau[k]));
+        Ok(ControlOutput {
+            thrust,
+            torque,
+            tau,
+            generalized: gen,
+            saturated: sat,
+            singular,
+            thrust_guard: com.thrust_guard,
+            heading_guard: com.heading_guard,
+            cond_j3,
+            reference: r,
+            com,
+            attitude: att,
+            orientation: ori,
+            y_err,
+            y_err_dot,
+            z_err,
+            z_d,
+            z_d_dot,
+            rho,
+            ee_position: data.ee_p,
+            ee_r: data.ee_r,
+        })
+    }
+}

@@ -1,0 +1,136 @@
+//! The paper's reference, eqs (27)–(33), with analytic derivatives: end-effector pose
+//! `x_ed = x_c + x_a`, `R_ed = R_x(φ1) R_y(φ2) R_z(φ3)`, `q3d = 0`, heading
+//! `b1d = [cos φ4, sin φ4, 0]` and CoM reference `x_d = x_c + R_z(φ4) r_o` up to its 4th
+//! derivative.
+
+use crate::types::{M3, V3};
+use dynamics::spatial::{rot_x, rot_y, rot_z};
+
+/// Constants of (28)–(33); defaults are the paper's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceParams {
+    /// Centre of the basic motion `x_c`, m.
+    pub center: V3,
+    /// Amplitude of the basic motion (0.5 m) and its angular frequency (1/2 rad/s).
+    pub basic_amplitude: f64,
+    pub basic_frequency: f64,
+    /// Vertical drift inside the basic motion's bracket (0.045 1/s, i.e. 0.0225 m/s).
+    pub drift: f64,
+    /// Amplitude (0.1 m) and angular frequency (3 rad/s) of the agile motion `x_a`.
+    pub agile_amplitude: f64,
+    pub agile_frequency: f64,
+    /// Amplitude (0.5 rad) and angular frequency (3 rad/s) of φ1, φ2, φ3.
+    pub orientation_amplitude: f64,
+    pub orientation_frequency: f64,
+    /// CoM offset `r_o`, m, and the yaw rate of φ4 = rate · t, rad/s.
+    pub com_offset: V3,
+    pub yaw_rate: f64,
+}
+
+impl Default for ReferenceParams {
+    fn default() -> Self {
+        ReferenceParams {
+            center: V3::new(0.6, 0.0, 1.3),
+            basic_amplitude: 0.5,
+            basic_frequency: 0.5,
+            drift: 0.045,
+            agile_amplitude: 0.1,
+            agile_frequency: 3.0,
+            orientation_amplitude: 0.5,
+            orientation_frequency: 3.0,
+            com_offset: V3::new(-0.3, 0.0, 0.6),
+            yaw_rate: 0.5,
+        }
+    }
+}
+
+/// The reference at one instant. `[k]` is the k-th time derivative.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefSample {
+    /// End-effector position and its first two derivatives.
+    pub x_ed: [V3; 3],
+    pub r_ed: M3,
+    /// World angular velocity of `R_ed` and its derivative.
+    pub w_ed: V3,
+    pub dw_ed: V3,
+    /// CoM reference and derivatives 0..=4.
+    pub x_d: [V3; 5],
+    /// Heading `b1d` and derivatives 0..=2.
+    pub b1d: [V3; 3],
+    /// φ4 (the yaw reference).
+    pub yaw: f64,
+}
+
+/// d^k/dt^k of `sin(w t)` (k = 0..).
+fn dsin(w: f64, t: f64, k: u32) -> f64 {
+    w.powi(k as i32) * (w * t + k as f64 * std::f64::consts::FRAC_PI_2).sin()
+}
+
+fn dcos(w: f64, t: f64, k: u32) -> f64 {
+    w.powi(k as i32) * (w * t + k as f64 * std::f64::consts::FRAC_PI_2).cos()
+}
+
+impl ReferenceParams {
+    /// `x_c` and derivatives 0..=4.
+    pub fn x_c(&self, t: f64) -> [V3; 5] {
+        let (a, w) = (self.basic_amplitude, self.basic_frequency);
+        std::array::from_fn(|k| {
+            let k = k as u32;
+            let drift = match k {
+                0 => self.drift * t,
+                1 => self.drift,
+                _ => 0.0,
+            };
+            let c = if k == 0 { self.center } else { V3::zeros() };
+            c + V3::new(-dsin(w, t, k), -dcos(w, t, k), dsin(w, t, k) + drift) * a
+        })
+    }
+
+    /// `x_a` and derivatives 0..=2.
+    pub fn x_a(&self, t: f64) -> [V3; 3] {
+        let (a, w) = (self.agile_amplitude, self.agile_frequency);
+        std::array::from_fn(|k| {
+            let k = k as u32;
+            V3::new(dsin(w, t, k), dcos(w, t, k), dcos(w, t, k)) * a
+        })
+    }
+
+    pub fn eval(&self, t: f64) -> RefSample {
+        let xc = self.x_c(t);
+        let xa = self.x_a(t);
+        let x_ed = [xc[0] + xa[0], xc[1] + xa[1], xc[2] + xa[2]];
+        // (29), (31): R_ed = R_x(φ1) R_y(φ2) R_z(φ3)
+        let (ao, wo) = (self.orientation_amplitude, self.orientation_frequency);
+        let phi = |k: u32| [ao * dsin(wo, t, k), ao * dcos(wo, t, k), ao * dcos(wo, t, k)];
+        let (p, pd, pdd) = (phi(0), phi(1), phi(2));
+        let (r1, r2, r3) = (rot_x(p[0]), rot_y(p[1]), rot_z(p[2]));
+        let r_ed = r1 * r2 * r3;
+        // ω = φ̇1 a1 + φ̇2 a2 + φ̇3 a3 with a1 = e1, a2 = R1 e2, a3 = R1 R2 e3
+        let a1 = V3::x();
+        let a2 = r1 * V3::y();
+        let a3 = r1 * r2 * V3::z();
+        let w_ed = a1 * pd[0] + a2 * pd[1] + a3 * pd[2];
+        let w1 = a1 * pd[0];
+        let da2 = w1.cross(&a2);
+        let da3 = (w1 + a2 * pd[1]).cross(&a3);
+        let dw_ed = a1 * pdd[0] + a2 * pdd[1] + da2 * pd[1] + a3 * pdd[2] + da3 * pd[2];
+        // (33): x_d = x_c + R_z(φ4) r_o, d^k/dt^k R_z(ψ t) = ψ^k R_z(ψ t + k π/2) on x, y
+        let psi = self.yaw_rate;
+        let ro = self.com_offset;
+        let x_d = std::array::from_fn(|k| {
+            let s = psi.powi(k as i32);
+            let m = rot_z(psi * t + k as f64 * std::f64::consts::FRAC_PI_2);
+            let mut off = m * V3::new(ro.x, ro.y, 0.0) * s;
+            if k == 0 {
+                off.z = ro.z;
+            }
+            xc[k] + off
+        });
+        // (32)
+        let b1d = std::array::from_fn(|k| {
+            let k = k as u32;
+            V3::new(dcos(psi, t, k), dsin(psi, t, k), 0.0)
+        });
+        RefSample { x_ed, r_ed, w_ed, dw_ed, x_d, b1d, yaw: psi * t }
+    }
+}

@@ -101,6 +101,15 @@ pub struct ControlOutput {
     pub rho: V7,
     pub ee_position: V3,
     pub ee_r: M3,
+    /// `J = [J1 J2 J3]`, `J̇`, `Λ33`, `Γ33` (for `Λ_z`, `Γ_z` of (19) in diagnostics and tests).
+    pub j1: M7x3,
+    pub j2: M7x3,
+    pub dj1: M7x3,
+    pub dj2: M7x3,
+    pub j3: M7,
+    pub dj3: M7,
+    pub lambda33: M7,
+    pub gamma33: M7,
 }
 
 /// The controller: an immutable model and parameters, and a preallocated workspace.
@@ -281,6 +290,14 @@ impl Controller {
             rho,
             ee_position: data.ee_p,
             ee_r: data.ee_r,
+            j1,
+            j2,
+            dj1,
+            dj2,
+            j3,
+            dj3,
+            lambda33: d.lambda33,
+            gamma33: d.gamma33,
         })
     }
 }

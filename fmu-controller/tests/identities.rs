@@ -136,7 +136,12 @@ fn task_jacobian_derivative_matches_fd_and_body_force_is_along_z() {
         let j1 = fd(&x, &mut |s| ctl.evaluate(t, s).unwrap().j1);
         let j2 = fd(&x, &mut |s| ctl.evaluate(t, s).unwrap().j2);
         let out = ctl.evaluate(t, &x).unwrap();
-        ej = ej.max(rel(&out.dj3, &j3)).max(rel(&out.dj1, &j1)).max(rel(&out.dj2, &j2));
+        // J1 = [I3; 0; 0]: a pure CoM translation moves the end-effector rigidly, so J̇1 = 0
+        let mut i3 = M7x3::zeros();
+        i3.fixed_view_mut::<3, 3>(0, 0).copy_from(&Mat3::identity());
+        assert!((out.j1 - i3).norm() < 1e-12, "J1 = {}", out.j1);
+        assert!(out.dj1.norm() < 1e-9 && j1.norm() < 1e-9);
+        ej = ej.max(rel(&out.dj3, &j3)).max(rel(&out.dj2, &j2));
         exy = exy.max(out.generalized[0].abs().max(out.generalized[1].abs()) / out.generalized.norm());
     }
     eprintln!("J̇1, J̇2, J̇3 vs FD {ej:.2e}; body x/y force / |Tᵀu'| {exy:.2e}");
@@ -244,3 +249,20 @@ fn desired_attitude_rates_match_fd_along_a_model_consistent_motion() {
     assert!(e1 < 1e-6 && e2 < 1e-5 && e3 < 1e-5 && e4 < 1e-5, "{e1:e} {e2:e} {e3:e} {e4:e}");
 }
 
+
+#[test]
+fn sdot_blocks_match_fd() {
+    let mut ctl = controller(ControllerParams::default());
+    let mut rng = Rng(11);
+    let (mut e1, mut e2): (f64, f64) = (0.0, 0.0);
+    for _ in 0..20 {
+        let x = random_state(&ctl.model, &mut rng);
+        let s1 = fd(&x, &mut |s| ctl.decoupling(s).unwrap().s1);
+        let s2 = fd(&x, &mut |s| ctl.decoupling(s).unwrap().s2);
+        let d = ctl.decoupling(&x).unwrap();
+        e1 = e1.max(rel(&d.s1dot, &s1));
+        e2 = e2.max(rel(&d.s2dot, &s2));
+    }
+    eprintln!("Ṡ1 {e1:.2e}, Ṡ2 {e2:.2e}");
+    assert!(e1 < 1e-7 && e2 < 1e-7, "{e1:e} {e2:e}");
+}

@@ -325,7 +325,7 @@ impl<M: FmuModel> Instance<M> {
         match self.model.do_step(&mut self.values, t, h, &self.log) {
             Ok(()) => {
                 self.time = t + h;
-                self.dirty = false;
+                self.dirty = M::OUTPUTS_AFTER_STEP_ARE_LAZY;
                 Ok(self.status())
             }
             Err(e) => Err(format!("{F}: {e}")),

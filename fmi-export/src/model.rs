@@ -21,6 +21,11 @@ pub trait FmuModel: Sized + Send + 'static {
     /// The static description: identifiers, variable table, GUID.
     fn description() -> &'static Description;
 
+    /// `true` for a model whose outputs follow from its inputs at the current time (a
+    /// controller): `do_step` only advances time, and the outputs are recomputed lazily by
+    /// [`FmuModel::update_outputs`] when next read.
+    const OUTPUTS_AFTER_STEP_ARE_LAZY: bool = false;
+
     /// A fresh model (fmi2Instantiate, fmi2Reset). Heavy set-up that depends on parameters
     /// belongs in [`FmuModel::exit_initialization`].
     fn new(ctx: &Context) -> Result<Self, String>;

@@ -41,6 +41,32 @@ impl Values {
         &mut self.real[vr as usize..vr as usize + n]
     }
 
+    /// `K` consecutive reals starting at `vr`, as an array.
+    #[inline]
+    pub fn array<const K: usize>(&self, vr: u32) -> [f64; K] {
+        self.reals(vr, K).try_into().unwrap()
+    }
+
+    /// Writes consecutive reals starting at `vr`.
+    #[inline]
+    pub fn set_reals(&mut self, vr: u32, xs: &[f64]) {
+        self.reals_mut(vr, xs.len()).copy_from_slice(xs);
+    }
+
+    /// The parameter entries only (everything else zeroed): two models built from equal
+    /// keys are equal.
+    pub fn parameters_only(&self, t: &Table) -> Values {
+        let mut k = self.clone();
+        for var in &t.vars {
+            if var.causality != model_description::Causality::Parameter {
+                let i = var.vr as usize;
+                (k.real[i], k.integer[i], k.boolean[i]) = (0.0, 0, false);
+                k.string[i].clear();
+            }
+        }
+        k
+    }
+
     pub(crate) fn save(&self, w: &mut Writer) {
         w.u32(self.real.len() as u32);
         for x in &self.real {

@@ -1,1 +1,27 @@
-fn main() {}
+//! One evaluation of the control law (dynamics quantities, decoupling, the three loops,
+//! assembly) at a state of the nominal closed loop, and the same through the FMI layer.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use dynamics::spatial::{Mat3, Vec3};
+use dynamics::*;
+use fmu_controller::law::{Controller, ControllerParams};
+use nalgebra::SVector;
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let model = AerialManipulator::bundled(DEFAULT_ARMATURE).unwrap();
+    let mut ctl = Controller::new(model, ControllerParams::default()).unwrap();
+    let x = State {
+        p: Vec3::from(scenario::HOVER_BASE_POSITION),
+        r: dynamics::lie::so3_exp_and_v(&Vec3::new(0.02, -0.03, 0.4)).0 * Mat3::identity(),
+        q: SVector::from(scenario::hover_q()),
+        v: SVector::from_fn(|i, _| 0.05 * (i as f64 + 1.0).sin()),
+    };
+    c.bench_function("control law evaluation", |b| b.iter(|| ctl.evaluate(black_box(3.7), black_box(&x)).unwrap()));
+    let mut g = c.benchmark_group("control law parts");
+    g.bench_function("dynamics quantities + decoupling", |b| b.iter(|| ctl.decoupling(black_box(&x)).unwrap()));
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

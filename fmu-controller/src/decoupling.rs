@@ -23,8 +23,10 @@ pub struct Decoupling {
     pub gamma22: M3,
     pub gamma23: SMatrix3x7,
     pub gamma33: M7,
-    /// `N = Λ33⁻¹ Z M` (7×13), so `ρ = N v`.
-    pub n: M7x13,
+    /// `M Zᵀ` (13×7) and the Cholesky factor of `Λ33`: `N = Λ33⁻¹ (M Zᵀ)ᵀ` is applied
+    /// through them (see [`Decoupling::rho`], [`Decoupling::n_transpose_times`]).
+    pub mz: M13x7,
+    pub lambda33_chol: nalgebra::Cholesky<f64, nalgebra::Const<7>>,
 }
 
 pub type SMatrix3x7 = M3x7;
@@ -50,25 +52,46 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
     let lambda22 = minv_jbw.fixed_view::<3, 3>(3, 0).into_owned().try_inverse()?;
     let lambda22 = (lambda22 + lambda22.transpose()) * 0.5;
     let s2 = minv_jbw * lambda22;
-    let zt = z.transpose();
-    let mz = data.m * zt;
-    let lambda33 = z * mz;
+    // products with Zᵀ = [−J_rg; 0; I] use its structure: X Zᵀ = X[:, 6..] − X[:, ..3] J_rg
+    let j_rg = cb.j_rg;
+    let times_zt = |x: &M13| -> M13x7 { x.fixed_view::<13, 7>(0, 6) - x.fixed_view::<13, 3>(0, 0) * j_rg };
+    let z_times = |x: &M13x7| -> M7 { x.fixed_view::<7, 7>(6, 0) - j_rg.transpose() * x.fixed_view::<3, 7>(0, 0) };
+    let mz = times_zt(&data.m);
+    let mut lambda33 = z_times(&mz);
+    lambda33 = (lambda33 + lambda33.transpose()) * 0.5;
     let cs2 = data.c * s2;
     let gamma22 = s2.transpose() * cs2;
     // Γ23 = Λ22 J_bω M⁻¹ C Zᵀ = S2ᵀ C Zᵀ (J_bω Żᵀ = 0)
-    let gamma23 = s2.transpose() * (data.c * zt);
-    let gamma33 = z * (data.c * zt) + mz.transpose() * zdot.transpose();
-    let n = lambda33.cholesky()?.solve(&mz.transpose());
+    let czt = times_zt(&data.c);
+    let gamma23 = s2.transpose() * czt;
+    // Γ33 = Z C Zᵀ + Z M Żᵀ, with Żᵀ = [−J̇_rg; 0; 0]: Z M Żᵀ = −(M Zᵀ)ᵀ[:, ..3] J̇_rg
+    let gamma33 = z_times(&czt) - mz.fixed_view::<3, 7>(0, 0).transpose() * cb.dj_rg;
+    let lambda33_chol = lambda33.cholesky()?;
     // Ṡ1 = m (M⁻¹ J̇_gᵀ − M⁻¹ Ṁ M⁻¹ J_gᵀ)
     let s1dot = chol.solve(&(data.djcom.transpose() - mdot * minv_jg)) * m;
     // Λ̇22 = Λ22 J_bω M⁻¹ Ṁ M⁻¹ J_bωᵀ Λ22 ; Ṡ2 = M⁻¹ J_bωᵀ Λ̇22 − M⁻¹ Ṁ M⁻¹ J_bωᵀ Λ22
     let mdot_s2 = mdot * s2;
     let lambda22dot = s2.transpose() * mdot_s2;
     let s2dot = minv_jbw * lambda22dot - chol.solve(&mdot_s2);
-    Some(Decoupling { m, z, zdot, s1, s2, s1dot, s2dot, lambda22, lambda33, gamma22, gamma23, gamma33, n })
+    Some(Decoupling { m, z, zdot, s1, s2, s1dot, s2dot, lambda22, lambda33, gamma22, gamma23, gamma33, mz, lambda33_chol })
 }
 
 impl Decoupling {
+    /// `ρ = N v = Λ33⁻¹ Z M v`.
+    pub fn rho(&self, v: &V13) -> V7 {
+        self.lambda33_chol.solve(&(self.mz.transpose() * v))
+    }
+
+    /// `Nᵀ u = M Zᵀ Λ33⁻¹ u`.
+    pub fn n_transpose_times(&self, u: &V7) -> V13 {
+        self.mz * self.lambda33_chol.solve(u)
+    }
+
+    /// `N = Λ33⁻¹ Z M` (7×13), formed explicitly (tests, diagnostics).
+    pub fn n(&self) -> M7x13 {
+        self.lambda33_chol.solve(&self.mz.transpose())
+    }
+
     /// `S = T⁻¹` as one 13×13 matrix (for tests and diagnostics).
     pub fn s(&self) -> M13 {
         let mut s = M13::zeros();

@@ -53,7 +53,7 @@ pub struct ControllerParams {
     pub limits: Limits,
     pub saturate: bool,
     pub reference: ReferenceParams,
-    /// Above this 2-norm condition number of J3, a damped inverse replaces J3⁻¹ (Assumption 1).
+    /// Above this 1-norm condition number of J3, a damped inverse replaces J3⁻¹ (Assumption 1).
     pub cond_max: f64,
     /// Floor on ‖f_d‖, N (Assumption 2).
     pub thrust_floor: f64,
@@ -223,22 +223,24 @@ impl Controller {
         y_err_dot.fixed_rows_mut::<3>(3).copy_from(&ori.e_dot);
         y_err_dot[6] = x.v[Q3];
         let ky = &p.task.ky;
-        let rho = d.n * x.v;
+        let rho = d.rho(&x.v);
         let z = j3 * rho;
         let v_g = data.com_velocity;
         let z_d = yd_dot - j1 * v_g - j2 * w_b - ky.component_mul(&y_err);
         let z_err = z - z_d;
         let z_d_dot = yd_ddot - j1 * com.a_g - dj1 * v_g - j2 * att.w_b_dot_cmd - dj2 * w_b - ky.component_mul(&y_err_dot);
-        // J3⁻¹ (Assumption 1): LU solve, or a damped inverse when ill-conditioned
-        let sv = j3.singular_values();
-        let (smax, smin) = (sv.max(), sv.min());
-        let cond_j3 = if smin > 0.0 { smax / smin } else { f64::INFINITY };
+        // J3⁻¹ (Assumption 1): LU inverse, its 1-norm condition number; a damped inverse
+        // when ill-conditioned (or singular)
+        let inv = j3.lu().try_inverse();
+        let norm1 = |m: &M7| (0..7).map(|j| m.column(j).abs().sum()).fold(0.0, f64::max);
+        let cond_j3 = inv.as_ref().map_or(f64::INFINITY, |i| norm1(&j3) * norm1(i));
         let singular = !(cond_j3 <= p.cond_max);
-        let j3inv = if singular {
-            let lam2 = (smax / p.cond_max).powi(2);
-            (j3.transpose() * j3 + M7::identity() * lam2).try_inverse().unwrap_or_else(M7::zeros) * j3.transpose()
-        } else {
-            j3.lu().try_inverse().ok_or(ControlError::SingularMassMatrix)?
+        let j3inv = match inv {
+            Some(i) if !singular => i,
+            _ => {
+                let lam2 = (norm1(&j3) / p.cond_max).powi(2);
+                (j3.transpose() * j3 + M7::identity() * lam2).try_inverse().unwrap_or_else(M7::zeros) * j3.transpose()
+            }
         };
         // u3 = J3ᵀ(Λ_z ż_d + Γ_z z_d − K_z z̃) = Λ33 J3⁻¹ ż_d + (Γ33 − Λ33 J3⁻¹ J̇3) J3⁻¹ z_d − J3ᵀ K_z z̃
         let w1 = j3inv * z_d;
@@ -247,7 +249,7 @@ impl Controller {
         let up1 = r_b * V3::z() * com.u1;
         let up2 = d.gamma23 * rho + att.u2;
         let up3 = -d.gamma23.transpose() * w_b + u3;
-        let mut gen = data.jcom.transpose() * up1 + d.n.transpose() * up3;
+        let mut gen = data.jcom.transpose() * up1 + d.n_transpose_times(&up3);
         for k in 0..3 {
             gen[3 + k] += up2[k];
         }

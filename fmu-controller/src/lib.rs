@@ -10,3 +10,234 @@ pub mod law;
 pub mod orientation;
 pub mod reference;
 pub mod types;
+pub mod variables;
+
+use dynamics::spatial::{Mat3, Vec3};
+use dynamics::{AerialManipulator, AerialManipulatorState};
+use fmi_export::model_description::{Description, Vr};
+use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
+use law::{ControlOutput, Controller, ControllerParams};
+use nalgebra::SVector;
+use std::path::PathBuf;
+use std::sync::OnceLock;
+use types::*;
+use variables::Vrs;
+
+pub const MODEL_IDENTIFIER: &str = "AerialManipulatorController";
+
+fn statics() -> &'static (Description, Vrs) {
+    static D: OnceLock<(Description, Vrs)> = OnceLock::new();
+    D.get_or_init(|| {
+        let (t, v) = variables::table();
+        let info = fmi_export::model_info(
+            MODEL_IDENTIFIER,
+            "AerialManipulatorController",
+            "Task-space tracking control for underactuated aerial manipulators (Garofalo, Beck, Ott): \
+             inertial decoupling, CoM control, geometric attitude control, end-effector pose + q3 task control, \
+             eqs (3)-(22), with the reference (27)-(33). Outputs follow the inputs at the same time (direct feedthrough).",
+            20.0,
+            1e-3,
+        );
+        (Description::new(info, t).expect("controller variable table is valid"), v)
+    })
+}
+
+pub fn vrs() -> &'static Vrs {
+    &statics().1
+}
+
+fn v3(v: &Values, vr: Vr) -> V3 {
+    V3::from(v.array::<3>(vr))
+}
+
+fn diag3(v: &Values, vr: Vr) -> M3 {
+    M3::from_diagonal(&v3(v, vr))
+}
+
+/// Reads and validates the parameters.
+pub fn params(v: &Values) -> Result<ControllerParams, String> {
+    let r = vrs();
+    let lb = v3(v, r.lambda_bar);
+    if let Some(k) = (0..3).find(|&k| !(lb[k] > 0.0)) {
+        return Err(format!("parameter LambdaBar2[{}] must be > 0, got {}", k + 1, lb[k]));
+    }
+    let mut p = ControllerParams::default();
+    p.com.kx = diag3(v, r.kx);
+    p.com.dx = diag3(v, r.dx);
+    p.attitude.k_r = v.real[r.k_r as usize];
+    p.attitude.k_w = v.real[r.k_w as usize];
+    p.attitude.lambda_bar = M3::from_diagonal(&lb);
+    p.task.ky = V7::from_column_slice(v.reals(r.ky, 7));
+    p.task.kz = M7::from_diagonal(&V7::from_column_slice(v.reals(r.kz, 7)));
+    p.limits.thrust_min = v.real[r.thrust_min as usize];
+    p.limits.thrust_max = v.real[r.thrust_max as usize];
+    if p.limits.thrust_min > p.limits.thrust_max {
+        return Err(format!(
+            "parameter limits.thrustMin ({}) exceeds limits.thrustMax ({})",
+            p.limits.thrust_min, p.limits.thrust_max
+        ));
+    }
+    p.limits.torque = v3(v, r.torque_max);
+    p.limits.tau = V7::from_column_slice(v.reals(r.tau_max, 7));
+    p.saturate = v.boolean[r.saturate as usize];
+    let rp = &mut p.reference;
+    rp.center = v3(v, r.ref_center);
+    rp.basic_amplitude = v.real[r.ref_basic_amplitude as usize];
+    rp.basic_frequency = v.real[r.ref_basic_frequency as usize];
+    rp.drift = v.real[r.ref_drift as usize];
+    rp.agile_amplitude = v.real[r.ref_agile_amplitude as usize];
+    rp.agile_frequency = v.real[r.ref_agile_frequency as usize];
+    rp.orientation_amplitude = v.real[r.ref_orientation_amplitude as usize];
+    rp.orientation_frequency = v.real[r.ref_orientation_frequency as usize];
+    rp.com_offset = v3(v, r.ref_com_offset);
+    rp.yaw_rate = v.real[r.ref_yaw_rate as usize];
+    p.cond_max = v.real[r.cond_max as usize];
+    p.thrust_floor = v.real[r.thrust_floor as usize];
+    Ok(p)
+}
+
+/// Builds the controller (robot description, armature, gravity, parameters).
+pub fn build_controller(v: &Values, resources: Option<&std::path::Path>) -> Result<(Controller, String), String> {
+    let r = vrs();
+    let armature = SVector::<f64, 7>::from_column_slice(v.reals(r.armature, 7));
+    let (mut model, source) = AerialManipulator::from_description(&v.string[r.robot_description as usize], resources, &armature)
+        .map_err(|e| format!("robotDescription: {e}"))?;
+    model.gravity = v.real[r.gravity as usize];
+    let p = params(v)?;
+    let c = Controller::new(model, p).ok_or("parameter LambdaBar2 is not invertible")?;
+    Ok((c, source))
+}
+
+/// The measured state from the inputs.
+pub fn state(v: &Values) -> Result<AerialManipulatorState, String> {
+    let r = vrs();
+    let rb = Mat3::from_row_slice(v.reals(r.base_r, 9));
+    let orth = (rb.transpose() * rb - Mat3::identity()).amax();
+    if !(orth <= 1e-6) || !(rb.determinant() > 0.0) {
+        return Err(format!("input base.R is not a rotation matrix (max|R^T R - I| = {orth:.2e}, det = {:.4})", rb.determinant()));
+    }
+    let mut vel = SVector::<f64, 13>::zeros();
+    vel.fixed_rows_mut::<3>(0).copy_from(&v3(v, r.base_velocity));
+    vel.fixed_rows_mut::<3>(3).copy_from(&v3(v, r.base_omega));
+    vel.fixed_rows_mut::<7>(6).copy_from_slice(v.reals(r.qd, 7));
+    Ok(AerialManipulatorState { p: Vec3::from(v.array::<3>(r.base_position)), r: rb, q: SVector::from_column_slice(v.reals(r.q, 7)), v: vel })
+}
+
+/// Writes every output of one evaluation.
+pub fn write_outputs(v: &mut Values, o: &ControlOutput) {
+    let r = vrs();
+    v.real[r.thrust as usize] = o.thrust;
+    v.set_reals(r.torque, o.torque.as_slice());
+    v.set_reals(r.tau, o.tau.as_slice());
+    v.real[r.raw_thrust as usize] = o.generalized[2];
+    v.set_reals(r.raw_torque, &o.generalized.as_slice()[3..6]);
+    v.set_reals(r.raw_tau, &o.generalized.as_slice()[6..13]);
+    v.set_reals(r.err_com, o.com.x_err.as_slice());
+    v.set_reals(r.err_r, o.attitude.e_r.as_slice());
+    v.set_reals(r.err_omega, o.attitude.w_err.as_slice());
+    v.set_reals(r.err_y, o.y_err.as_slice());
+    v.set_reals(r.err_z, o.z_err.as_slice());
+    v.set_reals(r.err_ee_position, &o.y_err.as_slice()[0..3]);
+    v.real[r.err_ee_angle as usize] = o.orientation.angle;
+    v.real[r.j3_cond as usize] = o.cond_j3;
+    v.boolean[r.flag_saturated as usize] = o.saturated;
+    v.boolean[r.flag_singular as usize] = o.singular;
+    v.boolean[r.flag_zero_thrust as usize] = o.thrust_guard;
+    v.boolean[r.flag_heading as usize] = o.heading_guard;
+    v.set_reals(r.ref_ee_position, o.reference.x_ed[0].as_slice());
+    v.set_reals(r.ref_ee_r, o.reference.r_ed.transpose().as_slice());
+    v.set_reals(r.ref_com_position, o.reference.x_d[0].as_slice());
+    v.real[r.ref_yaw as usize] = o.reference.yaw;
+}
+
+/// The FMU: the law, evaluated whenever the outputs are read after an input changed.
+pub struct ControllerFmu {
+    resources: Option<PathBuf>,
+    ctl: Option<Controller>,
+    built_from: Option<Values>,
+    /// Guards engaged at the last evaluation (a warning starts each episode).
+    singular: bool,
+    zero_thrust: bool,
+    saturated: bool,
+}
+
+impl ControllerFmu {
+    fn evaluate(&mut self, v: &mut Values, t: f64, log: &Logger) -> Result<(), String> {
+        let x = state(v)?;
+        let ctl = self.ctl.as_mut().expect("controller built at initialization");
+        let o = ctl.evaluate(t, &x).map_err(|e| format!("at t = {t} s: {e}"))?;
+        if o.singular && !self.singular {
+            log.warning(&format!("t = {t:.3} s: cond(J3) = {:.3e} exceeds guard.condMax; using a damped inverse", o.cond_j3));
+        }
+        if (o.thrust_guard || o.heading_guard) && !self.zero_thrust {
+            log.warning(&format!("t = {t:.3} s: |f_d| below guard.thrustFloor or heading parallel to thrust; b3d/b2d held"));
+        }
+        if o.saturated && !self.saturated {
+            log.info(&format!("t = {t:.3} s: commands saturated to the actuator limits"));
+        }
+        self.singular = o.singular;
+        self.zero_thrust = o.thrust_guard || o.heading_guard;
+        self.saturated = o.saturated;
+        write_outputs(v, &o);
+        Ok(())
+    }
+
+    fn ensure_built(&mut self, v: &Values, log: Option<&Logger>) -> Result<(), String> {
+        let key = v.parameters_only(&Self::description().table);
+        if self.ctl.is_none() || self.built_from.as_ref() != Some(&key) {
+            let (c, source) = build_controller(v, self.resources.as_deref())?;
+            if let Some(log) = log {
+                log.info(&format!("controller for '{}' from {source}, total mass {:.3} kg", c.model.name, c.model.total_mass));
+            }
+            self.ctl = Some(c);
+            self.built_from = Some(key);
+        }
+        Ok(())
+    }
+}
+
+impl FmuModel for ControllerFmu {
+    const OUTPUTS_AFTER_STEP_ARE_LAZY: bool = true;
+
+    fn description() -> &'static Description {
+        &statics().0
+    }
+
+    fn new(ctx: &Context) -> Result<Self, String> {
+        Ok(ControllerFmu { resources: ctx.resources.clone(), ctl: None, built_from: None, singular: false, zero_thrust: false, saturated: false })
+    }
+
+    fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String> {
+        self.ensure_built(v, Some(log))?;
+        self.evaluate(v, t0, log)
+    }
+
+    fn update_outputs(&mut self, v: &mut Values, t: f64, _initialized: bool, log: &Logger) -> Result<(), String> {
+        self.ensure_built(v, None)?;
+        self.evaluate(v, t, log)
+    }
+
+    fn do_step(&mut self, _v: &mut Values, _t: f64, _h: f64, _log: &Logger) -> Result<(), String> {
+        // A static law of the measured state and time: nothing to integrate. The outputs at
+        // t + h are computed when read, from the inputs set for t + h.
+        Ok(())
+    }
+
+    fn save(&self, w: &mut Writer) {
+        w.u8(self.singular as u8);
+        w.u8(self.zero_thrust as u8);
+        w.u8(self.saturated as u8);
+    }
+
+    fn load(&mut self, v: &Values, r: &mut Reader, initialized: bool) -> Result<(), String> {
+        self.singular = r.u8()? != 0;
+        self.zero_thrust = r.u8()? != 0;
+        self.saturated = r.u8()? != 0;
+        if initialized {
+            self.ensure_built(v, None)?;
+        }
+        Ok(())
+    }
+}
+
+fmi_export::export_fmu!(ControllerFmu);

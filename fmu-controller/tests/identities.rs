@@ -67,10 +67,10 @@ fn decoupling_identities_hold_on_random_states() {
         t[(3, 3)] = 1.0;
         t[(4, 4)] = 1.0;
         t[(5, 5)] = 1.0;
-        t.fixed_view_mut::<7, 13>(6, 0).copy_from(&d.n);
+        t.fixed_view_mut::<7, 13>(6, 0).copy_from(&d.n());
         worst = worst.max((t * s - M13::identity()).norm());
         // N's first three columns vanish
-        assert!(d.n.fixed_view::<7, 3>(0, 0).norm() < 1e-10 * d.n.norm());
+        assert!(d.n().fixed_view::<7, 3>(0, 0).norm() < 1e-10 * d.n().norm());
         // Λ = SᵀMS = blockdiag(m I, Λ22, Λ33)
         let lam = s.transpose() * data.m * s;
         let mut expect = M13::zeros();

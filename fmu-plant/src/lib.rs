@@ -39,11 +39,11 @@ pub fn vrs() -> &'static Vrs {
 }
 
 fn v3(v: &Values, vr: Vr) -> Vec3 {
-    Vec3::from_column_slice(v.reals(vr, 3))
+    Vec3::from(v.array::<3>(vr))
 }
 
 fn put3(v: &mut Values, vr: Vr, x: &Vec3) {
-    v.reals_mut(vr, 3).copy_from_slice(x.as_slice());
+    v.set_reals(vr, x.as_slice());
 }
 
 /// Row-major `R[i,j]`.
@@ -52,12 +52,7 @@ fn m3(v: &Values, vr: Vr) -> Mat3 {
 }
 
 fn put_m3(v: &mut Values, vr: Vr, m: &Mat3) {
-    let out = v.reals_mut(vr, 9);
-    for i in 0..3 {
-        for j in 0..3 {
-            out[3 * i + j] = m[(i, j)];
-        }
-    }
+    v.set_reals(vr, m.transpose().as_slice());
 }
 
 /// Reads the inputs.
@@ -132,15 +127,7 @@ pub fn build_plant(v: &Values, resources: Option<&std::path::Path>) -> Result<(P
 /// The parameter values a plant was built from (to reuse it when an FMU state with the
 /// same parameters is restored).
 fn parameter_key(v: &Values) -> Values {
-    let mut k = v.clone();
-    for var in &PlantFmu::description().table.vars {
-        if var.causality != fmi_export::model_description::Causality::Parameter {
-            let i = var.vr as usize;
-            (k.real[i], k.integer[i], k.boolean[i]) = (0.0, 0, false);
-            k.string[i].clear();
-        }
-    }
-    k
+    v.parameters_only(&PlantFmu::description().table)
 }
 
 /// The FMU: the plant plus the bookkeeping of flags and warning episodes.

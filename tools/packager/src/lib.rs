@@ -21,6 +21,7 @@ pub struct FmuSpec {
 /// Every FMU the project ships, plus the FMI layer's test model.
 pub const FMUS: &[FmuSpec] = &[
     FmuSpec { package: "fmu-plant", model_identifier: "AerialManipulatorPlant", resources: Some("resources") },
+    FmuSpec { package: "fmu-controller", model_identifier: "AerialManipulatorController", resources: Some("resources") },
     FmuSpec { package: "lag-fmu", model_identifier: "FirstOrderLag", resources: None },
 ];
 

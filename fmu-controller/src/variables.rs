@@ -1,0 +1,206 @@
+//! The controller's variable table (`shared/spec/interface.md`): inputs named like the
+//! plant's outputs, commands named like the plant's inputs, gains of Table II, limits of
+//! Table I, the reference's constants, and diagnostics.
+
+use crate::law::ControllerParams;
+use crate::reference::ReferenceParams;
+use dynamics::scenario;
+use fmi_export::model_description::{Table, Var, Vr};
+
+#[derive(Debug, Clone)]
+pub struct Vrs {
+    // inputs
+    pub base_position: Vr,
+    pub base_r: Vr,
+    pub base_velocity: Vr,
+    pub base_omega: Vr,
+    pub q: Vr,
+    pub qd: Vr,
+    // parameters
+    pub kx: Vr,
+    pub dx: Vr,
+    pub k_r: Vr,
+    pub k_w: Vr,
+    pub lambda_bar: Vr,
+    pub ky: Vr,
+    pub kz: Vr,
+    pub thrust_min: Vr,
+    pub thrust_max: Vr,
+    pub torque_max: Vr,
+    pub tau_max: Vr,
+    pub saturate: Vr,
+    pub ref_center: Vr,
+    pub ref_basic_amplitude: Vr,
+    pub ref_basic_frequency: Vr,
+    pub ref_drift: Vr,
+    pub ref_agile_amplitude: Vr,
+    pub ref_agile_frequency: Vr,
+    pub ref_orientation_amplitude: Vr,
+    pub ref_orientation_frequency: Vr,
+    pub ref_com_offset: Vr,
+    pub ref_yaw_rate: Vr,
+    pub cond_max: Vr,
+    pub thrust_floor: Vr,
+    pub robot_description: Vr,
+    pub armature: Vr,
+    pub gravity: Vr,
+    // outputs
+    pub thrust: Vr,
+    pub torque: Vr,
+    pub tau: Vr,
+    pub raw_thrust: Vr,
+    pub raw_torque: Vr,
+    pub raw_tau: Vr,
+    pub err_com: Vr,
+    pub err_r: Vr,
+    pub err_omega: Vr,
+    pub err_y: Vr,
+    pub err_z: Vr,
+    pub err_ee_position: Vr,
+    pub err_ee_angle: Vr,
+    pub j3_cond: Vr,
+    pub flag_saturated: Vr,
+    pub flag_singular: Vr,
+    pub flag_zero_thrust: Vr,
+    pub flag_heading: Vr,
+    pub ref_ee_position: Vr,
+    pub ref_ee_r: Vr,
+    pub ref_com_position: Vr,
+    pub ref_yaw: Vr,
+}
+
+const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+pub fn table() -> (Table, Vrs) {
+    let d = ControllerParams::default();
+    let rp = ReferenceParams::default();
+    let mut t = Table::new();
+    let inp = |n: &str, u: &str, desc: &str| Var::real(n).input().unit(u).describe(desc);
+    let base_position = t.add_vector(inp("base.position", "m", "Measured helicopter origin, world frame"), &scenario::HOVER_BASE_POSITION);
+    let base_r = t.add_matrix(inp("base.R", "1", "Measured base rotation body -> world"), &I3);
+    let base_velocity = t.add_vector(inp("base.velocity", "m/s", "Measured base velocity, body frame"), &[0.0; 3]);
+    let base_omega = t.add_vector(inp("base.omega", "rad/s", "Measured base angular velocity, body frame"), &[0.0; 3]);
+    let q = t.add_vector(inp("q", "rad", "Measured joint angles"), &scenario::hover_q());
+    let qd = t.add_vector(inp("qd", "rad/s", "Measured joint rates"), &[0.0; 7]);
+    let inputs: Vec<Vr> = (base_position..qd + 7).collect();
+
+    let par = |n: &str, u: &str, desc: &str| Var::real(n).parameter().unit(u).describe(desc);
+    let diag3 = |m: &nalgebra::Matrix3<f64>| [m[(0, 0)], m[(1, 1)], m[(2, 2)]];
+    let kx = t.add_vector(par("Kx", "N/m", "CoM stiffness K_x (diagonal), eq (10)").min(0.0), &diag3(&d.com.kx));
+    let dx = t.add_vector(par("Dx", "N.s/m", "CoM damping D_x (diagonal), eq (10)").min(0.0), &diag3(&d.com.dx));
+    let k_r = t.add(par("kR", "N.m", "Attitude gain k_R, eq (16)").min(0.0).start(d.attitude.k_r));
+    let k_w = t.add(par("kOmega", "N.m.s/rad", "Angular-rate gain k_omega, eq (16)").min(0.0).start(d.attitude.k_w));
+    let lambda_bar =
+        t.add_vector(par("LambdaBar2", "kg.m2", "Desired attitude inertia (diagonal, > 0), eq (16)").min(0.0), &diag3(&d.attitude.lambda_bar));
+    let ky = t.add_vector(par("Ky", "1/s", "Task error gains K_y (diagonal: position, orientation, q3), eq (18)").min(0.0), d.task.ky.as_slice());
+    let kz_diag: Vec<f64> = (0..7).map(|k| d.task.kz[(k, k)]).collect();
+    let kz = t.add_vector(par("Kz", "N.m.s/rad", "Task velocity gains K_z (diagonal), eq (19)").min(0.0), &kz_diag);
+    let thrust_min = t.add(par("limits.thrustMin", "N", "Minimum thrust (Table I)").min(0.0).start(d.limits.thrust_min));
+    let thrust_max = t.add(par("limits.thrustMax", "N", "Maximum thrust (Table I)").min(0.0).start(d.limits.thrust_max));
+    let torque_max = t.add_vector(par("limits.torque", "N.m", "Maximum |body torque| per axis (Table I)").min(0.0), d.limits.torque.as_slice());
+    let tau_max = t.add_vector(par("limits.tau", "N.m", "Maximum |joint torque| (Table I)").min(0.0), d.limits.tau.as_slice());
+    let saturate = t.add(Var::boolean("saturate").parameter().start_bool(true).describe("Saturate the commands to the limits"));
+    let ref_center = t.add_vector(par("reference.center", "m", "Centre of the basic motion x_c, eq (28)"), rp.center.as_slice());
+    let ref_basic_amplitude = t.add(par("reference.basicAmplitude", "m", "Amplitude of the basic motion, eq (28)").start(rp.basic_amplitude));
+    let ref_basic_frequency = t.add(par("reference.basicFrequency", "rad/s", "Angular frequency of the basic motion, eq (28)").start(rp.basic_frequency));
+    let ref_drift = t.add(par("reference.drift", "1/s", "Vertical drift inside the basic motion, eq (28)").start(rp.drift));
+    let ref_agile_amplitude = t.add(par("reference.agileAmplitude", "m", "Amplitude of the agile motion x_a, eq (28)").start(rp.agile_amplitude));
+    let ref_agile_frequency = t.add(par("reference.agileFrequency", "rad/s", "Angular frequency of the agile motion, eq (28)").start(rp.agile_frequency));
+    let ref_orientation_amplitude =
+        t.add(par("reference.orientationAmplitude", "rad", "Amplitude of phi1, phi2, phi3, eq (31)").start(rp.orientation_amplitude));
+    let ref_orientation_frequency =
+        t.add(par("reference.orientationFrequency", "rad/s", "Angular frequency of phi1, phi2, phi3, eq (31)").start(rp.orientation_frequency));
+    let ref_com_offset = t.add_vector(par("reference.comOffset", "m", "CoM offset r_o, eq (33)"), rp.com_offset.as_slice());
+    let ref_yaw_rate = t.add(par("reference.yawRate", "rad/s", "Heading rate of phi4 = rate * t, eq (32)").start(rp.yaw_rate));
+    let cond_max = t.add(par("guard.condMax", "1", "cond(J3) above which a damped inverse replaces J3^-1 (Assumption 1)").min(1.0).start(d.cond_max));
+    let thrust_floor = t.add(par("guard.thrustFloor", "N", "Floor on |f_d| (Assumption 2)").min(0.0).start(d.thrust_floor));
+    let robot_description = t.add(
+        Var::string("robotDescription").parameter().start_str("").describe("URDF path; empty = resources/aerial_manipulator.urdf bundled in the FMU"),
+    );
+    let armature = t.add_vector(par("armature", "kg.m2", "Reflected rotor inertia on each joint (as in the plant)").min(0.0), &[dynamics::DEFAULT_ARMATURE; 7]);
+    let gravity = t.add(par("g", "m/s2", "Gravitational acceleration").min(0.0).start(dynamics::model::STANDARD_GRAVITY));
+
+    let out = |n: &str, u: &str, desc: &str| Var::real(n).output().unit(u).describe(desc).depends_on(&inputs);
+    let thrust = t.add(out("thrust", "N", "Thrust command (saturated)"));
+    let torque = t.add_vector(out("torque", "N.m", "Body torque command, body frame (saturated)"), &[0.0; 3]);
+    let tau = t.add_vector(out("tau", "N.m", "Joint torque commands (saturated)"), &[0.0; 7]);
+    let raw_thrust = t.add(out("raw.thrust", "N", "Thrust before saturation"));
+    let raw_torque = t.add_vector(out("raw.torque", "N.m", "Body torque before saturation"), &[0.0; 3]);
+    let raw_tau = t.add_vector(out("raw.tau", "N.m", "Joint torques before saturation"), &[0.0; 7]);
+    let err_com = t.add_vector(out("err.com", "m", "CoM error x_g - x_d, world"), &[0.0; 3]);
+    let err_r = t.add_vector(out("err.R", "1", "UAV attitude error e_R, eq (14)"), &[0.0; 3]);
+    let err_omega = t.add_vector(out("err.omega", "rad/s", "Angular velocity error, body frame, eq (15)"), &[0.0; 3]);
+    let err_y = t.add_vector(out("err.y", "1", "Task error y~ = [p_e - p_ed (m); e_o; q3 - q3d (rad)]"), &[0.0; 7]);
+    let err_z = t.add_vector(out("err.z", "1", "Task velocity error z~, eq (18)"), &[0.0; 7]);
+    let err_ee_position = t.add_vector(out("err.ee.position", "m", "End-effector position error, world"), &[0.0; 3]);
+    let err_ee_angle = t.add(out("err.ee.angle", "rad", "End-effector orientation error angle"));
+    let j3_cond = t.add(out("J3.cond", "1", "1-norm condition number of J3, |J3|_1 |J3^-1|_1"));
+    let flag = |n: &str, desc: &str| Var::boolean(n).output().describe(desc).depends_on(&inputs);
+    let flag_saturated = t.add(flag("flag.saturated", "A command is saturated"));
+    let flag_singular = t.add(flag("flag.singular", "cond(J3) > guard.condMax: damped inverse in use"));
+    let flag_zero_thrust = t.add(flag("flag.zeroThrust", "|f_d| < guard.thrustFloor: b3d held at the body z-axis"));
+    let flag_heading = t.add(flag("flag.heading", "The heading b1d is parallel to b3d"));
+    let rout = |n: &str, u: &str, desc: &str| Var::real(n).output().unit(u).describe(desc);
+    let ref_ee_position = t.add_vector(rout("ref.ee.position", "m", "End-effector position reference x_ed, eq (28)"), &[0.0; 3]);
+    let ref_ee_r = t.add_matrix(rout("ref.ee.R", "1", "End-effector orientation reference R_ed, eq (29)"), &I3);
+    let ref_com_position = t.add_vector(rout("ref.com.position", "m", "CoM reference x_d, eq (33)"), &[0.0; 3]);
+    let ref_yaw = t.add(rout("ref.yaw", "rad", "Heading reference phi4, eq (32)"));
+    let vrs = Vrs {
+        base_position,
+        base_r,
+        base_velocity,
+        base_omega,
+        q,
+        qd,
+        kx,
+        dx,
+        k_r,
+        k_w,
+        lambda_bar,
+        ky,
+        kz,
+        thrust_min,
+        thrust_max,
+        torque_max,
+        tau_max,
+        saturate,
+        ref_center,
+        ref_basic_amplitude,
+        ref_basic_frequency,
+        ref_drift,
+        ref_agile_amplitude,
+        ref_agile_frequency,
+        ref_orientation_amplitude,
+        ref_orientation_frequency,
+        ref_com_offset,
+        ref_yaw_rate,
+        cond_max,
+        thrust_floor,
+        robot_description,
+        armature,
+        gravity,
+        thrust,
+        torque,
+        tau,
+        raw_thrust,
+        raw_torque,
+        raw_tau,
+        err_com,
+        err_r,
+        err_omega,
+        err_y,
+        err_z,
+        err_ee_position,
+        err_ee_angle,
+        j3_cond,
+        flag_saturated,
+        flag_singular,
+        flag_zero_thrust,
+        flag_heading,
+        ref_ee_position,
+        ref_ee_r,
+        ref_com_position,
+        ref_yaw,
+    };
+    (t, vrs)
+}

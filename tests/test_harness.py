@@ -1,0 +1,94 @@
+"""The FMPy co-simulation harness: the paper's scenarios meet their criteria, outputs are
+written, and bad input gets a clear message."""
+import json
+import shutil
+
+import pytest
+
+from amfmu import cli, cosim, metrics, scenario
+from amfmu.fmu import Fmu, HarnessError
+from conftest import build_fmu
+
+
+@pytest.fixture(scope="module")
+def fmu_dir():
+    build_fmu("AerialManipulatorPlant")
+    build_fmu("AerialManipulatorController")
+    return cosim.FMU_DIR
+
+
+@pytest.mark.parametrize("name", ["nominal", "disturbances"])
+def test_paper_scenarios_meet_their_criteria(fmu_dir, tmp_path, name):
+    sc = scenario.load(name)
+    s = cli.run_one(sc, tmp_path, fmu_dir, make_plots=(name == "disturbances"))
+    assert not s["diverged"]
+    assert s["t_end"] == pytest.approx(20.0)
+    failed = [c for c in s["checks"] if not c["passed"]]
+    assert s["checks"] and not failed, failed
+    out = tmp_path / name
+    assert json.loads((out / "summary.json").read_text())["scenario"] == name
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header == cosim.COLUMNS
+    if name == "disturbances":
+        for f in ("fig3_end_effector.png", "fig4_com.png", "fig5_orientation_errors.png", "fig6_inputs.png"):
+            assert (out / f).stat().st_size > 10_000
+        # the push on the helicopter moves the CoM far more than the end-effector
+        assert s["com_error_max_m"] > 10 * s["ee_position_peak_heli_push_m"]
+
+
+def test_the_disturbed_case_is_reported_whatever_it_does(fmu_dir, tmp_path):
+    sc = scenario.load("disturbed")
+    s = cli.run_one(sc, tmp_path, fmu_dir, make_plots=False)
+    assert s["report_only"]
+    assert isinstance(s["diverged"], bool)
+    if s["diverged"]:
+        assert s["divergence"] and s["t_end"] < sc.t_end
+
+
+def test_divergence_stops_the_run_cleanly(fmu_dir, tmp_path):
+    sc = scenario.load("nominal")
+    sc.controller = {"kR": 0.0, "kOmega": 0.0, "Kx[1]": 0.0, "Kx[2]": 0.0, "Kx[3]": 0.0}  # no attitude control
+    sc.wrenches = [scenario.Wrench("base", 0.0, 20.0, [0, 0, 0], [30.0, 0, 0])]
+    res = cosim.run(sc, fmu_dir=fmu_dir, t_end=10.0)
+    assert res.diverged and "end-effector error" in res.reason
+    assert res.col("t")[-1] < 10.0
+    assert metrics.summary(res)["diverged"] is True
+
+
+def test_missing_fmu_is_a_clear_error(tmp_path):
+    with pytest.raises(HarnessError, match="FMU not found"):
+        cosim.run(scenario.load("nominal"), fmu_dir=tmp_path)
+
+
+def test_missing_variable_is_a_clear_error(fmu_dir):
+    f = Fmu(fmu_dir / "AerialManipulatorPlant.fmu", "p")
+    try:
+        with pytest.raises(HarnessError, match="has no variable 'ee.velocity"):
+            f.reals(["ee.velocity[1]"])
+    finally:
+        f.close()
+    sc = scenario.load("nominal")
+    sc.plant = {"no.such.parameter": 1.0}
+    with pytest.raises(HarnessError, match="no variable 'no.such.parameter'"):
+        cosim.run(sc, fmu_dir=fmu_dir)
+
+
+def test_unknown_scenario_is_a_clear_error(capsys):
+    with pytest.raises(HarnessError, match="unknown scenario 'hover'.*nominal"):
+        scenario.load("hover")
+    assert cli.main(["run", "hover"]) == 2
+    assert "unknown scenario 'hover'" in capsys.readouterr().err
+
+
+def test_invalid_parameter_reports_the_fmu_message(fmu_dir):
+    sc = scenario.load("nominal")
+    sc.plant = {"base0.R[1,2]": 0.5}
+    with pytest.raises(HarnessError, match="base0.R is not a rotation matrix"):
+        cosim.run(sc, fmu_dir=fmu_dir)
+
+
+def test_cli_lists_the_scenarios(capsys):
+    assert cli.main(["list"]) == 0
+    out = capsys.readouterr().out
+    for n in ("nominal", "disturbances", "disturbed"):
+        assert n in out

@@ -1,0 +1,144 @@
+"""Command line: `python -m amfmu run [all | SCENARIO ...]`, `list`, `bench`."""
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import cosim, metrics, plots, scenario
+from .fmu import HarnessError
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _progress(label):
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return None, lambda: None
+    bar = tqdm(total=100, desc=label, unit="%", leave=False, disable=not sys.stderr.isatty())
+    state = {"last": 0}
+
+    def update(k, n):
+        pct = int(100 * k / n)
+        if pct > state["last"]:
+            bar.update(pct - state["last"])
+            state["last"] = pct
+
+    return update, bar.close
+
+
+def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None):
+    update, close = _progress(sc.name)
+    try:
+        res = cosim.run(sc, fmu_dir=fmu_dir, progress=update, t_end=t_end)
+    finally:
+        close()
+    s = metrics.summary(res)
+    s["checks"] = [{"name": n, "limit": lim, "value": v, "passed": ok} for (n, lim, v, ok) in metrics.checks(s, sc.checks)]
+    s["report_only"] = sc.report_only
+    out = out_root / sc.name
+    out.mkdir(parents=True, exist_ok=True)
+    np.savetxt(out / "timeseries.csv", res.data, delimiter=",", header=",".join(cosim.COLUMNS), comments="", fmt="%.10g")
+    if make_plots:
+        s["figures"] = [p.name for p in plots.figures(res, out)]
+    (out / "summary.json").write_text(json.dumps(s, indent=2))
+    return s
+
+
+def fmt(v, unit=""):
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return f"{v:.3g}{unit}"
+
+
+def table(summaries):
+    rows = [
+        ("diverged", "diverged", ""),
+        ("t_end [s]", "t_end", ""),
+        ("EE err max [m]", "ee_position_error_max_m", ""),
+        ("EE err rms [m]", "ee_position_error_rms_m", ""),
+        ("EE peak 4-6 s [m]", "ee_position_peak_heli_push_m", ""),
+        ("EE peak 9-12 s [m]", "ee_position_peak_ee_wrench_m", ""),
+        ("EE orient. max [rad]", "ee_orientation_error_max_rad", ""),
+        ("CoM err max [m]", "com_error_max_m", ""),
+        ("UAV e_R max", "uav_attitude_error_max_rad", ""),
+        ("saturated after 1 s", "saturated_fraction_after_1s", ""),
+        ("cond(J3) max", "j3_condition_max", ""),
+        ("real-time factor", "real_time_factor", "x"),
+    ]
+    names = [s["scenario"] for s in summaries]
+    w = max(14, *(len(n) + 2 for n in names))
+    lines = ["".ljust(22) + "".join(n.rjust(w) for n in names)]
+    for label, key, unit in rows:
+        lines.append(label.ljust(22) + "".join(fmt(s.get(key), unit).rjust(w) for s in summaries))
+    verdicts = []
+    for s in summaries:
+        if s["report_only"]:
+            verdicts.append("reported")
+        elif not s["checks"]:
+            verdicts.append("-")
+        else:
+            verdicts.append("PASS" if all(c["passed"] for c in s["checks"]) else "FAIL")
+    lines.append("checks".ljust(22) + "".join(v.rjust(w) for v in verdicts))
+    return "\n".join(lines)
+
+
+def cmd_run(args):
+    names = scenario.available() if (not args.scenarios or args.scenarios == ["all"]) else args.scenarios
+    scs = [scenario.load(n) for n in names]
+    out_root = Path(args.out)
+    summaries = []
+    for sc in scs:
+        print(f"running {sc.name}: {sc.description}", flush=True)
+        s = run_one(sc, out_root, args.fmu_dir, make_plots=not args.no_plots, t_end=args.t_end)
+        if s["diverged"]:
+            print(f"  {sc.name} stopped: diverged ({s['divergence']})", flush=True)
+        for c in s["checks"]:
+            if not c["passed"]:
+                print(f"  {sc.name}: check {c['name']} failed: {fmt(c['value'])} > {c['limit']:g}", flush=True)
+        summaries.append(s)
+    print()
+    print(table(summaries))
+    print(f"\nresults in {out_root}/<scenario>/ (timeseries.csv, summary.json, fig3..fig6 PNG)")
+    failed = [s["scenario"] for s in summaries if not s["report_only"] and not all(c["passed"] for c in s["checks"])]
+    return 1 if failed else 0
+
+
+def cmd_bench(args):
+    sc = scenario.load("nominal")
+    res = cosim.run(sc, fmu_dir=args.fmu_dir)
+    sim = res.col("t")[-1]
+    print(f"nominal {sim:.1f} s: wall {res.wall_time:.3f} s, real-time factor {sim / res.wall_time:.1f}x, "
+          f"inside the FMUs {res.time_in_fmus:.3f} s ({100 * res.time_in_fmus / res.wall_time:.0f} %), "
+          f"{1e6 * res.wall_time / len(res.data):.1f} us per communication step")
+    return 0
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m amfmu", description=__doc__.splitlines()[0])
+    ap.add_argument("--fmu-dir", default=str(cosim.FMU_DIR), help="folder with the two .fmu files (default target/fmu)")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="run scenarios (default: all) and write results/<scenario>/")
+    r.add_argument("scenarios", nargs="*", help="scenario names or .toml paths, or 'all'")
+    r.add_argument("--out", default=str(ROOT / "results"))
+    r.add_argument("--t-end", type=float, default=None, help="override the horizon, s")
+    r.add_argument("--no-plots", action="store_true")
+    sub.add_parser("list", help="list the scenarios")
+    sub.add_parser("bench", help="wall time of the 20 s nominal scenario and the share inside the FMUs")
+    args = ap.parse_args(argv)
+    try:
+        if args.cmd == "list":
+            for n in scenario.available():
+                print(f"{n:14s} {scenario.load(n).description}")
+            return 0
+        if args.cmd == "bench":
+            return cmd_bench(args)
+        return cmd_run(args)
+    except HarnessError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2

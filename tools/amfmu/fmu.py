@@ -1,0 +1,135 @@
+"""An FMU opened with FMPy's FMU2Slave, addressed by variable name. Value references come
+from the FMU's modelDescription.xml; the hot path uses preallocated arrays."""
+import ctypes
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+_LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+
+
+def _callbacks(sink):
+    """FMPy's callbacks with a logger that collects (status, message); FMPy's C proxy
+    formats the variadic message."""
+    from fmpy.fmi1 import calloc, free
+    from fmpy.logging import addLoggerProxy
+
+    def log(env, name, status, category, message):
+        sink.append((int(status), message.decode("utf-8", "replace")))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(log)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(ctypes.byref(cb))
+    return cb, log
+
+
+class HarnessError(Exception):
+    """A clear, user-facing error (missing FMU, variable, scenario...)."""
+
+
+class Fmu:
+    def __init__(self, path, instance_name, parameters=None):
+        path = Path(path)
+        if not path.is_file():
+            raise HarnessError(f"FMU not found: {path} (build it with tools/main.sh or "
+                               f"'cargo run --release -p fmu-packager')")
+        self.path = path
+        self.md = read_model_description(str(path))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.dir = extract(str(path))
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
+        self.log = []
+        self._cb, self._log_fn = _callbacks(self.log)  # keep references alive
+        self.slave.instantiate(callbacks=self._cb)
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        for name, value in (parameters or {}).items():
+            self.set_start(name, value)
+        try:
+            self.slave.exitInitializationMode()
+        except Exception:
+            raise HarnessError(f"{path.name}: initialization failed: {self.last_error()}") from None
+        self.time_in_fmu = 0.0
+        self._get = self.slave._functions["fmi2GetReal"]
+        self._set = self.slave._functions["fmi2SetReal"]
+        self._step = self.slave._functions["fmi2DoStep"]
+
+    def last_error(self):
+        errors = [m for (s, m) in self.log if s >= 3]
+        return errors[-1] if errors else "(no message)"
+
+    def warnings(self):
+        return [m for (s, m) in self.log if s == 1]
+
+    def vr(self, name):
+        try:
+            return self.vars[name].valueReference
+        except KeyError:
+            raise HarnessError(f"{self.path.name} has no variable '{name}'") from None
+
+    def set_start(self, name, value):
+        self.vr(name)
+        v = self.vars[name]
+        if v.type == "Boolean":
+            self.slave.setBoolean([v.valueReference], [bool(value)])
+        elif v.type == "Integer":
+            self.slave.setInteger([v.valueReference], [int(value)])
+        elif v.type == "String":
+            self.slave.setString([v.valueReference], [str(value)])
+        else:
+            self.slave.setReal([v.valueReference], [float(value)])
+
+    def reals(self, names):
+        """A reusable accessor for a list of Real variables."""
+        return Block(self, names)
+
+    def do_step(self, t, h):
+        t0 = time.perf_counter()
+        status = self._step(self.slave.component, t, h, 1)
+        self.time_in_fmu += time.perf_counter() - t0
+        if status > 1:
+            raise HarnessError(f"{self.path.name}: fmi2DoStep failed at t = {t:.3f} s: {self.last_error()}")
+
+    def close(self):
+        try:
+            self.slave.terminate()
+        except Exception:
+            pass
+        self.slave.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+class Block:
+    """Consecutive get/set of a fixed list of Real variables with preallocated buffers."""
+
+    def __init__(self, fmu, names):
+        self.fmu = fmu
+        self.names = list(names)
+        self.n = len(self.names)
+        self.vr = (ctypes.c_uint * self.n)(*[fmu.vr(n) for n in self.names])
+        self.values = np.zeros(self.n)
+        self._ptr = self.values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+    def get(self):
+        t0 = time.perf_counter()
+        st = self.fmu._get(self.fmu.slave.component, self.vr, self.n, self._ptr)
+        self.fmu.time_in_fmu += time.perf_counter() - t0
+        if st > 1:
+            raise HarnessError(f"{self.fmu.path.name}: fmi2GetReal failed: {self.fmu.last_error()}")
+        return self.values
+
+    def set(self, values):
+        self.values[:] = values
+        t0 = time.perf_counter()
+        st = self.fmu._set(self.fmu.slave.component, self.vr, self.n, self._ptr)
+        self.fmu.time_in_fmu += time.perf_counter() - t0
+        if st > 1:
+            raise HarnessError(f"{self.fmu.path.name}: fmi2SetReal failed: {self.fmu.last_error()}")

@@ -20,6 +20,18 @@ fn bench(c: &mut Criterion) {
     c.bench_function("control law evaluation", |b| b.iter(|| ctl.evaluate(black_box(3.7), black_box(&x)).unwrap()));
     let mut g = c.benchmark_group("control law parts");
     g.bench_function("dynamics quantities + decoupling", |b| b.iter(|| ctl.decoupling(black_box(&x)).unwrap()));
+    let model = ctl.model.clone();
+    let mut data = AerialManipulatorData::new(&model);
+    g.bench_function("dynamics quantities (fk, crba, coriolis, com, ee)", |b| {
+        b.iter(|| {
+            forward_kinematics(&model, &mut data, black_box(&x));
+            crba(&model, &mut data);
+            coriolis(&model, &mut data);
+            center_of_mass(&model, &mut data);
+            ee_jacobian(&model, &mut data);
+        })
+    });
+    g.bench_function("decouple only", |b| b.iter(|| fmu_controller::decoupling::decouple(&model, black_box(&data)).unwrap()));
     g.finish();
 }
 

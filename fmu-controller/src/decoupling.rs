@@ -26,6 +26,9 @@ pub struct Decoupling {
     /// `M Zᵀ` (13×7) and the Cholesky factor of `Λ33`: `N = Λ33⁻¹ (M Zᵀ)ᵀ` is applied
     /// through them (see [`Decoupling::rho`], [`Decoupling::n_transpose_times`]).
     pub mz: M13x7,
+    /// `J_rg`, `J̇_rg` (3×7), which define `Z` and `Ż`.
+    pub j_rg: M3x7,
+    pub dj_rg: M3x7,
     pub lambda33_chol: nalgebra::Cholesky<f64, nalgebra::Const<7>>,
 }
 
@@ -41,10 +44,15 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
     let mut zdot = M7x13::zeros();
     zdot.fixed_view_mut::<7, 3>(0, 0).copy_from(&(-cb.dj_rg.transpose()));
     let chol = data.m.cholesky()?;
-    let mdot = data.c + data.c.transpose();
-    // S1 = M⁻¹ J_gᵀ Λ1 with Λ1 = m I (38)
-    let minv_jg = chol.solve(&data.jcom.transpose());
-    let s1 = minv_jg * m;
+    // S1 = M⁻¹ J_gᵀ Λ1 with Λ1 = m I (38). The first three columns of M are
+    // m [I; hat(r_g); J_rgᵀ] and J_gᵀ = [I; hat(r_g); J_rgᵀ] R_bᵀ, so M⁻¹ J_gᵀ = [R_bᵀ; 0; 0]/m:
+    // S1 = [R_bᵀ; 0; 0] and Ṡ1 = [−hat(ω_b) R_bᵀ; 0; 0] in closed form (no solve).
+    let rbt = data.base_r.transpose();
+    let w_b = V3::new(data.v[3], data.v[4], data.v[5]);
+    let mut s1 = M13x3::zeros();
+    s1.fixed_view_mut::<3, 3>(0, 0).copy_from(&rbt);
+    let mut s1dot = M13x3::zeros();
+    s1dot.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-dynamics::spatial::hat(&w_b) * rbt));
     // S2 = M⁻¹ J_bωᵀ Λ22: J_bωᵀ selects columns 3..6 of M⁻¹
     let mut jbw_t = M13x3::zeros();
     jbw_t.fixed_view_mut::<3, 3>(3, 0).copy_from(&M3::identity());
@@ -67,16 +75,24 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
     // Γ33 = Z C Zᵀ + Z M Żᵀ, with Żᵀ = [−J̇_rg; 0; 0]: Z M Żᵀ = −(M Zᵀ)ᵀ[:, ..3] J̇_rg
     let gamma33 = z_times(&czt) - mz.fixed_view::<3, 7>(0, 0).transpose() * cb.dj_rg;
     let lambda33_chol = lambda33.cholesky()?;
-    // Ṡ1 = m (M⁻¹ J̇_gᵀ − M⁻¹ Ṁ M⁻¹ J_gᵀ)
-    let s1dot = chol.solve(&(data.djcom.transpose() - mdot * minv_jg)) * m;
     // Λ̇22 = Λ22 J_bω M⁻¹ Ṁ M⁻¹ J_bωᵀ Λ22 ; Ṡ2 = M⁻¹ J_bωᵀ Λ̇22 − M⁻¹ Ṁ M⁻¹ J_bωᵀ Λ22
-    let mdot_s2 = mdot * s2;
+    let mdot_s2 = cs2 + data.c.tr_mul(&s2); // Ṁ S2 with Ṁ = C + Cᵀ
     let lambda22dot = s2.transpose() * mdot_s2;
     let s2dot = minv_jbw * lambda22dot - chol.solve(&mdot_s2);
-    Some(Decoupling { m, z, zdot, s1, s2, s1dot, s2dot, lambda22, lambda33, gamma22, gamma23, gamma33, mz, lambda33_chol })
+    Some(Decoupling { m, z, zdot, s1, s2, s1dot, s2dot, lambda22, lambda33, gamma22, gamma23, gamma33, mz, j_rg, dj_rg: cb.dj_rg, lambda33_chol })
 }
 
 impl Decoupling {
+    /// `X Zᵀ = X[:, 6..] − X[:, ..3] J_rg` for a 7×13 `X`.
+    pub fn times_zt(&self, x: &M7x13) -> M7 {
+        x.fixed_view::<7, 7>(0, 6) - x.fixed_view::<7, 3>(0, 0) * self.j_rg
+    }
+
+    /// `X Żᵀ = −X[:, ..3] J̇_rg` for a 7×13 `X`.
+    pub fn times_zdot_t(&self, x: &M7x13) -> M7 {
+        -(x.fixed_view::<7, 3>(0, 0) * self.dj_rg)
+    }
+
     /// `ρ = N v = Λ33⁻¹ Z M v`.
     pub fn rho(&self, v: &V13) -> V7 {
         self.lambda33_chol.solve(&(self.mz.transpose() * v))

@@ -199,13 +199,15 @@ impl Controller {
         let jt = task_jacobian(&data.jee);
         let mut djt = M7x13::zeros();
         djt.fixed_view_mut::<6, 13>(0, 0).copy_from(&data.djee);
-        let zt = d.z.transpose();
-        let j1 = jt * d.s1;
+        // J = J_task S, J̇ = J̇_task S + J_task Ṡ, using S1 = [R_bᵀ; 0; 0] and S3 = Zᵀ
+        let s1top = d.s1.fixed_view::<3, 3>(0, 0).into_owned();
+        let s1dtop = d.s1dot.fixed_view::<3, 3>(0, 0).into_owned();
+        let j1 = jt.fixed_view::<7, 3>(0, 0) * s1top;
         let j2 = jt * d.s2;
-        let j3 = jt * zt;
-        let dj1 = djt * d.s1 + jt * d.s1dot;
+        let j3 = d.times_zt(&jt);
+        let dj1 = djt.fixed_view::<7, 3>(0, 0) * s1top + jt.fixed_view::<7, 3>(0, 0) * s1dtop;
         let dj2 = djt * d.s2 + jt * d.s2dot;
-        let dj3 = djt * zt + jt * d.zdot.transpose();
+        let dj3 = d.times_zt(&djt) + d.times_zdot_t(&jt);
         let ydot = jt * x.v; // [ṗ_e; ω_e; q̇3]
         let ori = orientation_error(&data.ee_r, &r.r_ed, &ydot.fixed_rows::<3>(3).into_owned(), &r.w_ed);
         let mut y_err = V7::zeros();

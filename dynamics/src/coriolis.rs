@@ -4,11 +4,14 @@
 
 use crate::data::Data;
 use crate::model::{BodyRef, Model};
-use crate::spatial::{force_cross_matrix, force_cross_matrix_bar, motion_cross_matrix, Mat6, Vec6};
+use crate::spatial::{force_cross_matrix_bar, motion_cross_matrix, Mat6, Vec6};
 
+/// `B = ½ (v×* Y − Y v× + (Y v)×̄*)`; with `v×* = −(v×)ᵀ` and `Y = Yᵀ`, `v×* Y = −(Y v×)ᵀ`,
+/// so one product `P = Y (v×)` gives `B = ½ (H̄ − P − Pᵀ)`.
 fn b_matrix(y: &Mat6, ov: &Vec6) -> Mat6 {
     let h = y * ov;
-    (force_cross_matrix(ov) * y - y * motion_cross_matrix(ov) + force_cross_matrix_bar(&h)) * 0.5
+    let p = y * motion_cross_matrix(ov);
+    (force_cross_matrix_bar(&h) - p - p.transpose()) * 0.5
 }
 
 /// Fills `c` (and the composites `yc`, `bc`). Needs forward_kinematics.

@@ -61,19 +61,34 @@ pub struct RefSample {
     pub yaw: f64,
 }
 
-/// d^k/dt^k of `sin(w t)` (k = 0..).
-fn dsin(w: f64, t: f64, k: u32) -> f64 {
-    w.powi(k as i32) * (w * t + k as f64 * std::f64::consts::FRAC_PI_2).sin()
+/// `sin(w t)`, `cos(w t)` and their time derivatives, from one `sin_cos`.
+#[derive(Clone, Copy)]
+struct Harmonic {
+    w: f64,
+    s: f64,
+    c: f64,
 }
 
-fn dcos(w: f64, t: f64, k: u32) -> f64 {
-    w.powi(k as i32) * (w * t + k as f64 * std::f64::consts::FRAC_PI_2).cos()
+impl Harmonic {
+    fn new(w: f64, t: f64) -> Self {
+        let (s, c) = (w * t).sin_cos();
+        Harmonic { w, s, c }
+    }
+    /// d^k/dt^k sin(w t) = w^k sin(w t + k π/2).
+    fn dsin(&self, k: u32) -> f64 {
+        self.w.powi(k as i32) * [self.s, self.c, -self.s, -self.c][(k % 4) as usize]
+    }
+    /// d^k/dt^k cos(w t) = w^k cos(w t + k π/2).
+    fn dcos(&self, k: u32) -> f64 {
+        self.w.powi(k as i32) * [self.c, -self.s, -self.c, self.s][(k % 4) as usize]
+    }
 }
 
 impl ReferenceParams {
     /// `x_c` and derivatives 0..=4.
     pub fn x_c(&self, t: f64) -> [V3; 5] {
-        let (a, w) = (self.basic_amplitude, self.basic_frequency);
+        let a = self.basic_amplitude;
+        let h = Harmonic::new(self.basic_frequency, t);
         std::array::from_fn(|k| {
             let k = k as u32;
             let drift = match k {
@@ -82,16 +97,17 @@ impl ReferenceParams {
                 _ => 0.0,
             };
             let c = if k == 0 { self.center } else { V3::zeros() };
-            c + V3::new(-dsin(w, t, k), -dcos(w, t, k), dsin(w, t, k) + drift) * a
+            c + V3::new(-h.dsin(k), -h.dcos(k), h.dsin(k) + drift) * a
         })
     }
 
     /// `x_a` and derivatives 0..=2.
     pub fn x_a(&self, t: f64) -> [V3; 3] {
-        let (a, w) = (self.agile_amplitude, self.agile_frequency);
+        let a = self.agile_amplitude;
+        let h = Harmonic::new(self.agile_frequency, t);
         std::array::from_fn(|k| {
             let k = k as u32;
-            V3::new(dsin(w, t, k), dcos(w, t, k), dcos(w, t, k)) * a
+            V3::new(h.dsin(k), h.dcos(k), h.dcos(k)) * a
         })
     }
 
@@ -100,8 +116,9 @@ impl ReferenceParams {
         let xa = self.x_a(t);
         let x_ed = [xc[0] + xa[0], xc[1] + xa[1], xc[2] + xa[2]];
         // (29), (31): R_ed = R_x(φ1) R_y(φ2) R_z(φ3)
-        let (ao, wo) = (self.orientation_amplitude, self.orientation_frequency);
-        let phi = |k: u32| [ao * dsin(wo, t, k), ao * dcos(wo, t, k), ao * dcos(wo, t, k)];
+        let ao = self.orientation_amplitude;
+        let ho = Harmonic::new(self.orientation_frequency, t);
+        let phi = |k: u32| [ao * ho.dsin(k), ao * ho.dcos(k), ao * ho.dcos(k)];
         let (p, pd, pdd) = (phi(0), phi(1), phi(2));
         let (r1, r2, r3) = (rot_x(p[0]), rot_y(p[1]), rot_z(p[2]));
         let r_ed = r1 * r2 * r3;
@@ -116,20 +133,19 @@ impl ReferenceParams {
         let dw_ed = a1 * pdd[0] + a2 * pdd[1] + da2 * pd[1] + a3 * pdd[2] + da3 * pd[2];
         // (33): x_d = x_c + R_z(φ4) r_o, d^k/dt^k R_z(ψ t) = ψ^k R_z(ψ t + k π/2) on x, y
         let psi = self.yaw_rate;
+        let hy = Harmonic::new(psi, t);
         let ro = self.com_offset;
         let x_d = std::array::from_fn(|k| {
-            let s = psi.powi(k as i32);
-            let m = rot_z(psi * t + k as f64 * std::f64::consts::FRAC_PI_2);
-            let mut off = m * V3::new(ro.x, ro.y, 0.0) * s;
-            if k == 0 {
-                off.z = ro.z;
-            }
+            let k32 = k as u32;
+            // R_z(ψt) r_o differentiated k times: [c x − s y; s x + c y] with c, s → their k-th derivatives
+            let (c, s) = (hy.dcos(k32), hy.dsin(k32));
+            let off = V3::new(c * ro.x - s * ro.y, s * ro.x + c * ro.y, if k == 0 { ro.z } else { 0.0 });
             xc[k] + off
         });
         // (32)
         let b1d = std::array::from_fn(|k| {
             let k = k as u32;
-            V3::new(dcos(psi, t, k), dsin(psi, t, k), 0.0)
+            V3::new(hy.dcos(k), hy.dsin(k), 0.0)
         });
         RefSample { x_ed, r_ed, w_ed, dw_ed, x_d, b1d, yaw: psi * t }
     }

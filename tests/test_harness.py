@@ -1,7 +1,7 @@
 """The FMPy co-simulation harness: the paper's scenarios meet their criteria, outputs are
 written, and bad input gets a clear message."""
 import json
-import shutil
+import math
 
 import pytest
 
@@ -29,6 +29,12 @@ def test_paper_scenarios_meet_their_criteria(fmu_dir, tmp_path, name):
     assert json.loads((out / "summary.json").read_text())["scenario"] == name
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header == cosim.COLUMNS
+    first = dict(zip(header, map(float, (out / "timeseries.csv").read_text().splitlines()[1].split(","))))
+    assert first["q[4]"] == pytest.approx(math.radians(102.49), abs=1e-11)  # the hover state (12 digits in the CSV)
+    # the world-fixed orientation reference against the turning heading winds joint 7 past
+    # its limit (scenario.md): reported, not enforced
+    joints = [v["joint"] for v in s["joint_limit_violations"]]
+    assert "q[7]" in joints and (name != "nominal" or joints == ["q[7]"]), joints
     if name == "disturbances":
         for f in ("fig3_end_effector.png", "fig4_com.png", "fig5_orientation_errors.png", "fig6_inputs.png"):
             assert (out / f).stat().st_size > 10_000

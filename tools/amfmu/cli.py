@@ -41,7 +41,7 @@ def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None):
     s["report_only"] = sc.report_only
     out = out_root / sc.name
     out.mkdir(parents=True, exist_ok=True)
-    np.savetxt(out / "timeseries.csv", res.data, delimiter=",", header=",".join(cosim.COLUMNS), comments="", fmt="%.10g")
+    np.savetxt(out / "timeseries.csv", res.data, delimiter=",", header=",".join(cosim.COLUMNS), comments="", fmt="%.12g")
     if make_plots:
         s["figures"] = [p.name for p in plots.figures(res, out)]
     (out / "summary.json").write_text(json.dumps(s, indent=2))

@@ -122,7 +122,7 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None) -> Resul
             raw, ee_err, ee_ang, com_err, e_r, cond = c[e:e + 11], c[e + 11:e + 14], c[e + 14], c[e + 15:e + 18], c[e + 18:e + 21], c[e + 21]
             ee_ref, com_ref = c[e + 22:e + 25], c[e + 25:e + 28]
             row[:] = np.concatenate([[t], ee, ee_ref, ee_err, [ee_ang], com, com_ref, com_err, e_r, cmd, applied[:4], raw, [cond],
-                                     s[21:28], w[0:3], w[6:9]])
+                                     s[18:25], w[0:3], w[6:9]])
             k_done = k
             if not np.all(np.isfinite(c)) or np.linalg.norm(ee_err) > 2.0:
                 diverged, reason = True, f"end-effector error {np.linalg.norm(ee_err):.3g} m at t = {t:.3f} s"

@@ -13,21 +13,29 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 _LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 
 
-def _callbacks(sink):
-    """FMPy's callbacks with a logger that collects (status, message); FMPy's C proxy
-    formats the variadic message."""
-    from fmpy.fmi1 import calloc, free
-    from fmpy.logging import addLoggerProxy
+_SINKS = {}
+_CALLBACKS = None
 
-    def log(env, name, status, category, message):
-        sink.append((int(status), message.decode("utf-8", "replace")))
 
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(log)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(ctypes.byref(cb))
-    return cb, log
+def _callbacks():
+    """One set of callbacks for the process: FMPy's C logger proxy (which formats the
+    variadic message) keeps a single global target, so the logger dispatches the
+    (status, message) pairs to the sink of each instance by its name."""
+    global _CALLBACKS
+    if _CALLBACKS is None:
+        from fmpy.fmi1 import calloc, free
+        from fmpy.logging import addLoggerProxy
+
+        def log(env, name, status, category, message):
+            _SINKS.setdefault(name.decode("utf-8", "replace"), []).append((int(status), message.decode("utf-8", "replace")))
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(cb))
+        _CALLBACKS = (cb, log)
+    return _CALLBACKS[0]
 
 
 class HarnessError(Exception):
@@ -46,9 +54,8 @@ class Fmu:
         self.dir = extract(str(path))
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
-        self.log = []
-        self._cb, self._log_fn = _callbacks(self.log)  # keep references alive
-        self.slave.instantiate(callbacks=self._cb)
+        self.log = _SINKS[instance_name] = []
+        self.slave.instantiate(callbacks=_callbacks())
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
         for name, value in (parameters or {}).items():

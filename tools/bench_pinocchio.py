@@ -56,7 +56,9 @@ def main():
         "aba (forward dynamics)": lambda: pin.aba(model, data, q, v, tau),
     }
     overhead = median_ns(lambda: pin.SE3.Identity())
-    print(f"pinocchio {pin.__version__}; binding call overhead ~{overhead:.0f} ns (pin.SE3.Identity())")
+    vec_call = median_ns(lambda: pin.integrate(model, q, zero))
+    print(f"pinocchio {pin.__version__}; binding call overhead ~{overhead:.0f} ns (pin.SE3.Identity()); "
+          f"a call with numpy vectors in and out ~{vec_call:.0f} ns (pin.integrate, for scale)")
     print(f"{'quantity':34s} {'median ns':>10s} {'minus overhead':>15s}")
     for name, fn in cases.items():
         t = median_ns(fn)

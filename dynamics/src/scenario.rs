@@ -28,3 +28,25 @@ pub fn rotor_axis(k: usize) -> [f64; 3] {
     let t = ROTOR_TILT_DEG.to_radians() * if k == 0 { 1.0 } else { -1.0 };
     [0.0, -t.sin(), t.cos()]
 }
+
+/// Actuator limits of Table I (the plant clamps to them, the controller saturates to them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    pub thrust_min: f64,
+    pub thrust_max: f64,
+    /// Per-axis |body torque| limit, N m.
+    pub torque: nalgebra::Vector3<f64>,
+    /// |joint torque| limits, N m.
+    pub tau: nalgebra::SVector<f64, 7>,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            thrust_min: THRUST_MIN,
+            thrust_max: THRUST_MAX,
+            torque: nalgebra::Vector3::repeat(TORQUE_MAX),
+            tau: nalgebra::SVector::from(TAU_MAX),
+        }
+    }
+}

@@ -25,25 +25,8 @@ impl Default for TaskGains {
     }
 }
 
-/// Actuator limits the controller saturates its output to (Table I).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Limits {
-    pub thrust_min: f64,
-    pub thrust_max: f64,
-    pub torque: V3,
-    pub tau: V7,
-}
-
-impl Default for Limits {
-    fn default() -> Self {
-        Limits {
-            thrust_min: scenario::THRUST_MIN,
-            thrust_max: scenario::THRUST_MAX,
-            torque: V3::repeat(scenario::TORQUE_MAX),
-            tau: V7::from(scenario::TAU_MAX),
-        }
-    }
-}
+/// Table I limits.
+pub use dynamics::scenario::Limits;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerParams {

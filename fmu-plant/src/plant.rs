@@ -9,25 +9,8 @@ use nalgebra::SVector;
 pub type V7 = SVector<f64, 7>;
 pub type V13 = SVector<f64, 13>;
 
-/// Table I limits (the plant clamps its inputs to them).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Limits {
-    pub thrust_min: f64,
-    pub thrust_max: f64,
-    pub torque: Vec3,
-    pub tau: V7,
-}
-
-impl Default for Limits {
-    fn default() -> Self {
-        Limits {
-            thrust_min: scenario::THRUST_MIN,
-            thrust_max: scenario::THRUST_MAX,
-            torque: Vec3::repeat(scenario::TORQUE_MAX),
-            tau: V7::from(scenario::TAU_MAX),
-        }
-    }
-}
+/// Table I limits.
+pub use dynamics::scenario::Limits;
 
 /// A rotor spinning at constant speed about a body-fixed axis.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -73,3 +73,31 @@ def test_invalid_gains_are_refused_at_initialization(fmu):
     assert fmu.lib.fmi2ExitInitializationMode(c) == ERROR
     assert "LambdaBar2[2] must be > 0" in fmu.messages(ERROR)[-1]
     fmu.lib.fmi2FreeInstance(c)
+
+
+def test_robust_state_rolls_back_bit_identically(fmu):
+    import ctypes as C
+    c = fmu.instantiate("robust")
+    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
+    assert fmu.lib.fmi2EnterInitializationMode(c) == OK
+    assert fmu.set_real(c, ["robust.lagTimeConstant", "robust.observerGain"], [0.045, 10.0]) == OK
+    assert fmu.lib.fmi2ExitInitializationMode(c) == OK
+
+    def run(k0, n):
+        out = []
+        for k in range(k0, k0 + n):
+            assert fmu.set_real(c, ["base.omega[3]", "qd[1]"], [0.01 * k, 0.02]) == OK
+            st, vals = fmu.get_real(c, ["thrust", "torque[1]", "robust.torqueEstimate[1]"])
+            assert st == OK
+            out.append(vals)
+            assert fmu.lib.fmi2DoStep(c, k * 1e-3, 1e-3, 1) == OK
+        return out
+
+    run(0, 20)
+    s = fmu.get_state(c)
+    first = run(20, 30)
+    assert fmu.lib.fmi2SetFMUstate(c, s) == OK
+    assert run(20, 30) == first
+    assert any(abs(v[2]) > 0 for v in first)  # the observer is running
+    fmu.lib.fmi2FreeFMUstate(c, C.byref(s))
+    fmu.lib.fmi2FreeInstance(c)

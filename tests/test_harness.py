@@ -98,3 +98,13 @@ def test_cli_lists_the_scenarios(capsys):
     out = capsys.readouterr().out
     for n in ("nominal", "disturbances", "disturbed"):
         assert n in out
+
+
+@pytest.mark.parametrize("plant_lag_factor", [1.0, 1.3, 0.7])
+def test_robustified_controller_meets_its_target_also_with_a_mismatched_lag(fmu_dir, tmp_path, plant_lag_factor):
+    sc = scenario.load("disturbed-robust")
+    sc.lag.time_constant *= plant_lag_factor  # the controller keeps its model of the lag
+    s = cli.run_one(sc, tmp_path, fmu_dir, make_plots=False)
+    assert not s["diverged"], s["divergence"]
+    assert s["ee_position_error_rms_m"] <= 5e-3
+    assert all(c["passed"] for c in s["checks"]), s["checks"]

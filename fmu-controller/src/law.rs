@@ -6,6 +6,7 @@ use crate::com_control::{com_control, ComGains, ComOut};
 use crate::decoupling::{decouple, Decoupling};
 use crate::orientation::{orientation_error, OrientationError};
 use crate::reference::{RefSample, ReferenceParams};
+use crate::robust::{RobustParams, RobustState};
 use crate::types::*;
 use dynamics::*;
 
@@ -40,6 +41,10 @@ pub struct ControllerParams {
     pub cond_max: f64,
     /// Floor on ‖f_d‖, N (Assumption 2).
     pub thrust_floor: f64,
+    /// Beyond the paper: lag compensation and base-torque observer (off by default).
+    pub robust: RobustParams,
+    /// The sample time the lag inversion assumes, s.
+    pub sample_time: f64,
 }
 
 impl Default for ControllerParams {
@@ -53,6 +58,8 @@ impl Default for ControllerParams {
             reference: ReferenceParams::default(),
             cond_max: 1e4,
             thrust_floor: 1.0,
+            robust: RobustParams::default(),
+            sample_time: 1e-3,
         }
     }
 }
@@ -99,6 +106,8 @@ pub struct ControlOutput {
 pub struct Controller {
     pub model: AerialManipulator,
     pub params: ControllerParams,
+    /// What the robustification carries between samples (untouched when it is off).
+    pub robust: RobustState,
     data: Box<AerialManipulatorData>,
     lambda_bar_inv: M3,
 }
@@ -135,7 +144,7 @@ impl Controller {
     pub fn new(model: AerialManipulator, params: ControllerParams) -> Option<Self> {
         let lambda_bar_inv = params.attitude.lambda_bar.try_inverse()?;
         let data = Box::new(AerialManipulatorData::new(&model));
-        Some(Controller { model, params, data, lambda_bar_inv })
+        Some(Controller { model, params, robust: RobustState::default(), data, lambda_bar_inv })
     }
 
     /// The dynamics quantities and the decoupling at state `x` (also used by the tests).
@@ -154,6 +163,13 @@ impl Controller {
     }
 
     /// One evaluation of the law at time `t` for the measured state `x`.
+    /// Advances the robustification's state over a held sample (call once per step, after
+    /// the evaluation whose commands were applied).
+    pub fn advance(&mut self, h: f64) {
+        let p = self.params.robust;
+        self.robust.advance(&p, h);
+    }
+
     pub fn evaluate(&mut self, t: f64, x: &AerialManipulatorState) -> Result<ControlOutput, ControlError> {
         if !x.is_finite() {
             return Err(ControlError::NonFiniteState);
@@ -178,6 +194,14 @@ impl Controller {
             &d.lambda22,
             &d.gamma22,
         );
+        // beyond the paper: cancel the observed base torque in (16)
+        let mut att = att;
+        let p_b = d.lambda22 * w_b;
+        if p.robust.observer_gain > 0.0 {
+            let p0 = *self.robust.p0.get_or_insert(p_b);
+            self.robust.estimate = (p_b - p0 - self.robust.integral) * p.robust.observer_gain;
+            att.u2 -= self.robust.estimate;
+        }
         // task (17)–(20)
         let jt = task_jacobian(&data.jee);
         let mut djt = M7x13::zeros();
@@ -241,6 +265,14 @@ impl Controller {
         if !gen.iter().all(|v| v.is_finite()) {
             return Err(ControlError::NonFiniteOutput);
         }
+        // beyond the paper: invert the actuator lag on thrust and body torques
+        let mut gen = gen;
+        let desired = [gen[2], gen[3], gen[4], gen[5]];
+        let cmd = self.robust.invert(&p.robust, p.sample_time, desired);
+        gen[2] = cmd[0];
+        gen[3] = cmd[1];
+        gen[4] = cmd[2];
+        gen[5] = cmd[3];
         // saturation to the actuator limits
         let l = &p.limits;
         let mut sat = false;
@@ -255,6 +287,20 @@ impl Controller {
         let thrust = clamp(gen[2], l.thrust_min, l.thrust_max);
         let torque = V3::from_fn(|k, _| clamp(gen[3 + k], -l.torque[k], l.torque[k]));
         let tau = V7::from_fn(|k, _| clamp(gen[6 + k], -l.tau[k], l.tau[k]));
+        // what the actuators will do over the next sample, for the actuator model and observer
+        self.robust.pending_command = [thrust, torque[0], torque[1], torque[2]];
+        if p.robust.observer_gain > 0.0 {
+            let applied = self.robust.applied.unwrap_or(self.robust.pending_command);
+            let applied = if p.robust.lag_time_constant > 0.0 { applied } else { self.robust.pending_command };
+            let mut f = V13::zeros();
+            f[2] = applied[0];
+            f[3] = applied[1];
+            f[4] = applied[2];
+            f[5] = applied[3];
+            f.fixed_rows_mut::<7>(6).copy_from(&tau);
+            let u2_applied = d.s2.transpose() * f;
+            self.robust.pending_rate = d.gamma22.transpose() * w_b - d.gamma23 * rho + u2_applied + self.robust.estimate;
+        }
         Ok(ControlOutput {
             thrust,
             torque,

@@ -9,6 +9,7 @@ pub mod decoupling;
 pub mod law;
 pub mod orientation;
 pub mod reference;
+pub mod robust;
 pub mod types;
 pub mod variables;
 
@@ -91,6 +92,9 @@ pub fn params(v: &Values) -> Result<ControllerParams, String> {
     rp.orientation_frequency = v.real[r.ref_orientation_frequency as usize];
     rp.com_offset = v3(v, r.ref_com_offset);
     rp.yaw_rate = v.real[r.ref_yaw_rate as usize];
+    p.robust.lag_time_constant = v.real[r.robust_lag as usize];
+    p.robust.observer_gain = v.real[r.robust_observer as usize];
+    p.sample_time = v.real[r.robust_sample_time as usize];
     p.cond_max = v.real[r.cond_max as usize];
     p.thrust_floor = v.real[r.thrust_floor as usize];
     Ok(p)
@@ -124,8 +128,9 @@ pub fn state(v: &Values) -> Result<AerialManipulatorState, String> {
 }
 
 /// Writes every output of one evaluation.
-pub fn write_outputs(v: &mut Values, o: &ControlOutput) {
+pub fn write_outputs(v: &mut Values, o: &ControlOutput, estimate: &V3) {
     let r = vrs();
+    v.set_reals(r.robust_torque_estimate, estimate.as_slice());
     v.real[r.thrust as usize] = o.thrust;
     v.set_reals(r.torque, o.torque.as_slice());
     v.set_reals(r.tau, o.tau.as_slice());
@@ -178,7 +183,7 @@ impl ControllerFmu {
         self.singular = o.singular;
         self.zero_thrust = o.thrust_guard || o.heading_guard;
         self.saturated = o.saturated;
-        write_outputs(v, &o);
+        write_outputs(v, &o, &ctl.robust.estimate);
         Ok(())
     }
 
@@ -217,9 +222,13 @@ impl FmuModel for ControllerFmu {
         self.evaluate(v, t, log)
     }
 
-    fn do_step(&mut self, _v: &mut Values, _t: f64, _h: f64, _log: &Logger) -> Result<(), String> {
-        // A static law of the measured state and time: nothing to integrate. The outputs at
-        // t + h are computed when read, from the inputs set for t + h.
+    fn do_step(&mut self, _v: &mut Values, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
+        // The paper's law is static in the measured state and time: the outputs at t + h are
+        // computed when read, from the inputs set for t + h. Only the (optional)
+        // robustification carries state: its actuator model and observer advance here.
+        if let Some(c) = self.ctl.as_mut() {
+            c.advance(h);
+        }
         Ok(())
     }
 
@@ -227,14 +236,39 @@ impl FmuModel for ControllerFmu {
         w.u8(self.singular as u8);
         w.u8(self.zero_thrust as u8);
         w.u8(self.saturated as u8);
+        let s = self.ctl.as_ref().map(|c| c.robust).unwrap_or_default();
+        w.u8(s.applied.is_some() as u8);
+        w.f64s(&s.applied.unwrap_or([0.0; 4]));
+        w.u8(s.p0.is_some() as u8);
+        w.f64s(s.p0.unwrap_or_else(V3::zeros).as_slice());
+        w.f64s(s.integral.as_slice());
+        w.f64s(s.pending_rate.as_slice());
+        w.f64s(&s.pending_command);
+        w.f64s(s.estimate.as_slice());
     }
 
     fn load(&mut self, v: &Values, r: &mut Reader, initialized: bool) -> Result<(), String> {
         self.singular = r.u8()? != 0;
         self.zero_thrust = r.u8()? != 0;
         self.saturated = r.u8()? != 0;
+        let mut s = robust::RobustState::default();
+        let has_applied = r.u8()? != 0;
+        let mut a = [0.0; 4];
+        r.f64s(&mut a)?;
+        s.applied = has_applied.then_some(a);
+        let has_p0 = r.u8()? != 0;
+        let mut p0 = V3::zeros();
+        r.f64s(p0.as_mut_slice())?;
+        s.p0 = has_p0.then_some(p0);
+        r.f64s(s.integral.as_mut_slice())?;
+        r.f64s(s.pending_rate.as_mut_slice())?;
+        r.f64s(&mut s.pending_command)?;
+        r.f64s(s.estimate.as_mut_slice())?;
         if initialized {
             self.ensure_built(v, None)?;
+            if let Some(c) = self.ctl.as_mut() {
+                c.robust = s;
+            }
         }
         Ok(())
     }

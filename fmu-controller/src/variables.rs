@@ -44,6 +44,9 @@ pub struct Vrs {
     pub robot_description: Vr,
     pub armature: Vr,
     pub gravity: Vr,
+    pub robust_lag: Vr,
+    pub robust_observer: Vr,
+    pub robust_sample_time: Vr,
     // outputs
     pub thrust: Vr,
     pub torque: Vr,
@@ -67,6 +70,7 @@ pub struct Vrs {
     pub ref_ee_r: Vr,
     pub ref_com_position: Vr,
     pub ref_yaw: Vr,
+    pub robust_torque_estimate: Vr,
 }
 
 const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -119,6 +123,19 @@ pub fn table() -> (Table, Vrs) {
     );
     let armature = t.add_vector(par("armature", "kg.m2", "Reflected rotor inertia on each joint (as in the plant)").min(0.0), &[dynamics::DEFAULT_ARMATURE; 7]);
     let gravity = t.add(par("g", "m/s2", "Gravitational acceleration").min(0.0).start(dynamics::model::STANDARD_GRAVITY));
+    let robust_lag = t.add(
+        par("robust.lagTimeConstant", "s", "Beyond the paper: time constant of the thrust/torque lag to compensate (0 = off)")
+            .min(0.0)
+            .start(0.0),
+    );
+    let robust_observer = t.add(
+        par("robust.observerGain", "1/s", "Beyond the paper: bandwidth of the base-torque momentum observer (0 = off)")
+            .min(0.0)
+            .start(0.0),
+    );
+    let robust_sample_time = t.add(
+        par("robust.sampleTime", "s", "Communication step the lag inversion assumes").min(1e-9).start(d.sample_time),
+    );
 
     let out = |n: &str, u: &str, desc: &str| Var::real(n).output().unit(u).describe(desc).depends_on(&inputs);
     let thrust = t.add(out("thrust", "N", "Thrust command (saturated)"));
@@ -145,6 +162,8 @@ pub fn table() -> (Table, Vrs) {
     let ref_ee_r = t.add_matrix(rout("ref.ee.R", "1", "End-effector orientation reference R_ed, eq (29)"), &I3);
     let ref_com_position = t.add_vector(rout("ref.com.position", "m", "CoM reference x_d, eq (33)"), &[0.0; 3]);
     let ref_yaw = t.add(rout("ref.yaw", "rad", "Heading reference phi4, eq (32)"));
+    let robust_torque_estimate =
+        t.add_vector(out("robust.torqueEstimate", "N.m", "Observer estimate of the unmodelled base torque, body frame"), &[0.0; 3]);
     let vrs = Vrs {
         base_position,
         base_r,
@@ -201,6 +220,10 @@ pub fn table() -> (Table, Vrs) {
         ref_ee_r,
         ref_com_position,
         ref_yaw,
+        robust_lag,
+        robust_observer,
+        robust_sample_time,
+        robust_torque_estimate,
     };
     (t, vrs)
 }

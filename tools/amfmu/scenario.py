@@ -39,8 +39,13 @@ class Scenario:
     path: Path | None = None
 
 
+# the paper's cases first, then the robustified one, then anything else alphabetically
+ORDER = ["nominal", "disturbances", "disturbed", "disturbed-robust"]
+
+
 def available():
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+    names = {p.stem for p in SCENARIO_DIR.glob("*.toml")}
+    return [n for n in ORDER if n in names] + sorted(names - set(ORDER))
 
 
 def load(name_or_path) -> Scenario:

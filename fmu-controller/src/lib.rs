@@ -14,7 +14,8 @@ pub mod types;
 pub mod variables;
 
 use dynamics::spatial::{Mat3, Vec3};
-use dynamics::{AerialManipulator, AerialManipulatorState};
+use dynamics::AerialManipulatorState;
+use fmu_common::v3;
 use fmi_export::model_description::{Description, Vr};
 use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
 use law::{ControlOutput, Controller, ControllerParams};
@@ -29,7 +30,6 @@ pub const MODEL_IDENTIFIER: &str = "AerialManipulatorController";
 fn statics() -> &'static (Description, Vrs) {
     static D: OnceLock<(Description, Vrs)> = OnceLock::new();
     D.get_or_init(|| {
-        let (t, v) = variables::table();
         let info = fmi_export::model_info(
             MODEL_IDENTIFIER,
             "AerialManipulatorController",
@@ -39,16 +39,12 @@ fn statics() -> &'static (Description, Vrs) {
             20.0,
             1e-3,
         );
-        (Description::new(info, t).expect("controller variable table is valid"), v)
+        fmu_common::describe(info, variables::table())
     })
 }
 
 pub fn vrs() -> &'static Vrs {
     &statics().1
-}
-
-fn v3(v: &Values, vr: Vr) -> V3 {
-    V3::from(v.array::<3>(vr))
 }
 
 fn diag3(v: &Values, vr: Vr) -> M3 {
@@ -70,16 +66,7 @@ pub fn params(v: &Values) -> Result<ControllerParams, String> {
     p.attitude.lambda_bar = M3::from_diagonal(&lb);
     p.task.ky = V7::from_column_slice(v.reals(r.ky, 7));
     p.task.kz = M7::from_diagonal(&V7::from_column_slice(v.reals(r.kz, 7)));
-    p.limits.thrust_min = v.real[r.thrust_min as usize];
-    p.limits.thrust_max = v.real[r.thrust_max as usize];
-    if p.limits.thrust_min > p.limits.thrust_max {
-        return Err(format!(
-            "parameter limits.thrustMin ({}) exceeds limits.thrustMax ({})",
-            p.limits.thrust_min, p.limits.thrust_max
-        ));
-    }
-    p.limits.torque = v3(v, r.torque_max);
-    p.limits.tau = V7::from_column_slice(v.reals(r.tau_max, 7));
+    p.limits = fmu_common::read_limits(v, &r.limits)?;
     p.saturate = v.boolean[r.saturate as usize];
     let rp = &mut p.reference;
     rp.center = v3(v, r.ref_center);
@@ -102,11 +89,7 @@ pub fn params(v: &Values) -> Result<ControllerParams, String> {
 
 /// Builds the controller (robot description, armature, gravity, parameters).
 pub fn build_controller(v: &Values, resources: Option<&std::path::Path>) -> Result<(Controller, String), String> {
-    let r = vrs();
-    let armature = SVector::<f64, 7>::from_column_slice(v.reals(r.armature, 7));
-    let (mut model, source) = AerialManipulator::from_description(&v.string[r.robot_description as usize], resources, &armature)
-        .map_err(|e| format!("robotDescription: {e}"))?;
-    model.gravity = v.real[r.gravity as usize];
+    let (model, source) = fmu_common::load_robot(v, &vrs().robot, resources)?;
     let p = params(v)?;
     let c = Controller::new(model, p).ok_or("parameter LambdaBar2 is not invertible")?;
     Ok((c, source))
@@ -115,7 +98,7 @@ pub fn build_controller(v: &Values, resources: Option<&std::path::Path>) -> Resu
 /// The measured state from the inputs.
 pub fn state(v: &Values) -> Result<AerialManipulatorState, String> {
     let r = vrs();
-    let rb = Mat3::from_row_slice(v.reals(r.base_r, 9));
+    let rb = fmu_common::m3(v, r.base_r);
     let orth = (rb.transpose() * rb - Mat3::identity()).amax();
     if !(orth <= 1e-6) || !(rb.determinant() > 0.0) {
         return Err(format!("input base.R is not a rotation matrix (max|R^T R - I| = {orth:.2e}, det = {:.4})", rb.determinant()));

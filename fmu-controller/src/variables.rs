@@ -6,6 +6,7 @@ use crate::law::ControllerParams;
 use crate::reference::ReferenceParams;
 use dynamics::scenario;
 use fmi_export::model_description::{Table, Var, Vr};
+use fmu_common::{add_limits, add_robot, LimitVrs, RobotVrs};
 
 #[derive(Debug, Clone)]
 pub struct Vrs {
@@ -24,10 +25,7 @@ pub struct Vrs {
     pub lambda_bar: Vr,
     pub ky: Vr,
     pub kz: Vr,
-    pub thrust_min: Vr,
-    pub thrust_max: Vr,
-    pub torque_max: Vr,
-    pub tau_max: Vr,
+    pub limits: LimitVrs,
     pub saturate: Vr,
     pub ref_center: Vr,
     pub ref_basic_amplitude: Vr,
@@ -41,9 +39,7 @@ pub struct Vrs {
     pub ref_yaw_rate: Vr,
     pub cond_max: Vr,
     pub thrust_floor: Vr,
-    pub robot_description: Vr,
-    pub armature: Vr,
-    pub gravity: Vr,
+    pub robot: RobotVrs,
     pub robust_lag: Vr,
     pub robust_observer: Vr,
     pub robust_sample_time: Vr,
@@ -99,10 +95,7 @@ pub fn table() -> (Table, Vrs) {
     let ky = t.add_vector(par("Ky", "1/s", "Task error gains K_y (diagonal: position, orientation, q3), eq (18)").min(0.0), d.task.ky.as_slice());
     let kz_diag: Vec<f64> = (0..7).map(|k| d.task.kz[(k, k)]).collect();
     let kz = t.add_vector(par("Kz", "N.m.s/rad", "Task velocity gains K_z (diagonal), eq (19)").min(0.0), &kz_diag);
-    let thrust_min = t.add(par("limits.thrustMin", "N", "Minimum thrust (Table I)").min(0.0).start(d.limits.thrust_min));
-    let thrust_max = t.add(par("limits.thrustMax", "N", "Maximum thrust (Table I)").min(0.0).start(d.limits.thrust_max));
-    let torque_max = t.add_vector(par("limits.torque", "N.m", "Maximum |body torque| per axis (Table I)").min(0.0), d.limits.torque.as_slice());
-    let tau_max = t.add_vector(par("limits.tau", "N.m", "Maximum |joint torque| (Table I)").min(0.0), d.limits.tau.as_slice());
+    let limits = add_limits(&mut t);
     let saturate = t.add(Var::boolean("saturate").parameter().start_bool(true).describe("Saturate the commands to the limits"));
     let ref_center = t.add_vector(par("reference.center", "m", "Centre of the basic motion x_c, eq (28)"), rp.center.as_slice());
     let ref_basic_amplitude = t.add(par("reference.basicAmplitude", "m", "Amplitude of the basic motion, eq (28)").start(rp.basic_amplitude));
@@ -118,11 +111,7 @@ pub fn table() -> (Table, Vrs) {
     let ref_yaw_rate = t.add(par("reference.yawRate", "rad/s", "Heading rate of phi4 = rate * t, eq (32)").start(rp.yaw_rate));
     let cond_max = t.add(par("guard.condMax", "1", "cond(J3) above which a damped inverse replaces J3^-1 (Assumption 1)").min(1.0).start(d.cond_max));
     let thrust_floor = t.add(par("guard.thrustFloor", "N", "Floor on |f_d| (Assumption 2)").min(0.0).start(d.thrust_floor));
-    let robot_description = t.add(
-        Var::string("robotDescription").parameter().start_str("").describe("URDF path; empty = resources/aerial_manipulator.urdf bundled in the FMU"),
-    );
-    let armature = t.add_vector(par("armature", "kg.m2", "Reflected rotor inertia on each joint (as in the plant)").min(0.0), &[dynamics::DEFAULT_ARMATURE; 7]);
-    let gravity = t.add(par("g", "m/s2", "Gravitational acceleration").min(0.0).start(dynamics::model::STANDARD_GRAVITY));
+    let robot = add_robot(&mut t);
     let robust_lag = t.add(
         par("robust.lagTimeConstant", "s", "Beyond the paper: time constant of the thrust/torque lag to compensate (0 = off)")
             .min(0.0)
@@ -178,10 +167,7 @@ pub fn table() -> (Table, Vrs) {
         lambda_bar,
         ky,
         kz,
-        thrust_min,
-        thrust_max,
-        torque_max,
-        tau_max,
+        limits,
         saturate,
         ref_center,
         ref_basic_amplitude,
@@ -195,9 +181,7 @@ pub fn table() -> (Table, Vrs) {
         ref_yaw_rate,
         cond_max,
         thrust_floor,
-        robot_description,
-        armature,
-        gravity,
+        robot,
         thrust,
         torque,
         tau,

@@ -5,12 +5,13 @@
 pub mod plant;
 pub mod variables;
 
-use dynamics::spatial::{Mat3, Vec3};
-use dynamics::{AerialManipulator, AerialManipulatorState};
-use fmi_export::model_description::{Description, Vr};
+use dynamics::spatial::Mat3;
+use dynamics::AerialManipulatorState;
+use fmu_common::{m3, put3, put_m3, v3};
+use fmi_export::model_description::Description;
 use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
 use nalgebra::SVector;
-use plant::{Clamped, Inputs, Limits, Plant, PlantParams, Rotor};
+use plant::{Clamped, Inputs, Plant, PlantParams, Rotor};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 use variables::Vrs;
@@ -20,7 +21,6 @@ pub const MODEL_IDENTIFIER: &str = "AerialManipulatorPlant";
 fn statics() -> &'static (Description, Vrs) {
     static D: OnceLock<(Description, Vrs)> = OnceLock::new();
     D.get_or_init(|| {
-        let (t, v) = variables::table();
         let info = fmi_export::model_info(
             MODEL_IDENTIFIER,
             "AerialManipulatorPlant",
@@ -30,29 +30,12 @@ fn statics() -> &'static (Description, Vrs) {
             20.0,
             1e-3,
         );
-        (Description::new(info, t).expect("plant variable table is valid"), v)
+        fmu_common::describe(info, variables::table())
     })
 }
 
 pub fn vrs() -> &'static Vrs {
     &statics().1
-}
-
-fn v3(v: &Values, vr: Vr) -> Vec3 {
-    Vec3::from(v.array::<3>(vr))
-}
-
-fn put3(v: &mut Values, vr: Vr, x: &Vec3) {
-    v.set_reals(vr, x.as_slice());
-}
-
-/// Row-major `R[i,j]`.
-fn m3(v: &Values, vr: Vr) -> Mat3 {
-    Mat3::from_row_slice(v.reals(vr, 9))
-}
-
-fn put_m3(v: &mut Values, vr: Vr, m: &Mat3) {
-    v.set_reals(vr, m.transpose().as_slice());
 }
 
 /// Reads the inputs.
@@ -72,10 +55,7 @@ pub fn inputs(v: &Values) -> Inputs {
 /// Builds the plant from the parameters, validating them.
 pub fn build_plant(v: &Values, resources: Option<&std::path::Path>) -> Result<(Plant, String), String> {
     let r = vrs();
-    let armature = SVector::<f64, 7>::from_column_slice(v.reals(r.armature, 7));
-    let (mut model, source) = AerialManipulator::from_description(&v.string[r.robot_description as usize], resources, &armature)
-        .map_err(|e| format!("robotDescription: {e}"))?;
-    model.gravity = v.real[r.gravity as usize];
+    let (model, source) = fmu_common::load_robot(v, &r.robot, resources)?;
     let rb = m3(v, r.base0_r);
     let orth = (rb.transpose() * rb - Mat3::identity()).amax();
     let det = rb.determinant();
@@ -84,18 +64,7 @@ pub fn build_plant(v: &Values, resources: Option<&std::path::Path>) -> Result<(P
             "parameter base0.R is not a rotation matrix: max|R^T R - I| = {orth:.3e}, det(R) = {det:.6} (needs <= 1e-9 and 1)"
         ));
     }
-    let limits = Limits {
-        thrust_min: v.real[r.thrust_min as usize],
-        thrust_max: v.real[r.thrust_max as usize],
-        torque: v3(v, r.torque_max),
-        tau: SVector::from_column_slice(v.reals(r.tau_max, 7)),
-    };
-    if limits.thrust_min > limits.thrust_max {
-        return Err(format!(
-            "parameter limits.thrustMin ({}) exceeds limits.thrustMax ({})",
-            limits.thrust_min, limits.thrust_max
-        ));
-    }
+    let limits = fmu_common::read_limits(v, &r.limits)?;
     let mut rotors = Vec::new();
     if v.boolean[r.gyroscope as usize] {
         for k in 0..2 {

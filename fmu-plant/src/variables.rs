@@ -3,6 +3,7 @@
 
 use dynamics::scenario;
 use fmi_export::model_description::{Table, Var, Vr};
+use fmu_common::{add_limits, add_robot, LimitVrs, RobotVrs};
 
 /// First value reference of every (vector) variable.
 #[derive(Debug, Clone)]
@@ -22,13 +23,8 @@ pub struct Vrs {
     pub base0_omega: Vr,
     pub q0: Vr,
     pub qd0: Vr,
-    pub robot_description: Vr,
-    pub armature: Vr,
-    pub gravity: Vr,
-    pub thrust_min: Vr,
-    pub thrust_max: Vr,
-    pub torque_max: Vr,
-    pub tau_max: Vr,
+    pub robot: RobotVrs,
+    pub limits: LimitVrs,
     pub gyroscope: Vr,
     pub rotor_inertia: [Vr; 2],
     pub rotor_speed: [Vr; 2],
@@ -77,21 +73,8 @@ pub fn table() -> (Table, Vrs) {
     let base0_omega = t.add_vector(par("base0.omega", "rad/s", "Initial base angular velocity, body frame"), &[0.0; 3]);
     let q0 = t.add_vector(par("q0", "rad", "Initial joint angles"), &scenario::hover_q());
     let qd0 = t.add_vector(par("qd0", "rad/s", "Initial joint rates"), &[0.0; 7]);
-    let robot_description = t.add(
-        Var::string("robotDescription")
-            .parameter()
-            .start_str("")
-            .describe("URDF path; empty = resources/aerial_manipulator.urdf bundled in the FMU"),
-    );
-    let armature = t.add_vector(
-        par("armature", "kg.m2", "Reflected rotor inertia added to each joint's diagonal of M").min(0.0),
-        &[dynamics::DEFAULT_ARMATURE; 7],
-    );
-    let gravity = t.add(par("g", "m/s2", "Gravitational acceleration (along -world z)").min(0.0).start(dynamics::model::STANDARD_GRAVITY));
-    let thrust_min = t.add(par("limits.thrustMin", "N", "Minimum thrust (Table I)").min(0.0).start(scenario::THRUST_MIN));
-    let thrust_max = t.add(par("limits.thrustMax", "N", "Maximum thrust (Table I)").min(0.0).start(scenario::THRUST_MAX));
-    let torque_max = t.add_vector(par("limits.torque", "N.m", "Maximum |body torque| per axis (Table I)").min(0.0), &[scenario::TORQUE_MAX; 3]);
-    let tau_max = t.add_vector(par("limits.tau", "N.m", "Maximum |joint torque| (Table I)").min(0.0), &scenario::TAU_MAX);
+    let robot = add_robot(&mut t);
+    let limits = add_limits(&mut t);
     let gyroscope = t.add(
         Var::boolean("gyroscope.enabled")
             .parameter()
@@ -151,13 +134,8 @@ pub fn table() -> (Table, Vrs) {
         base0_omega,
         q0,
         qd0,
-        robot_description,
-        armature,
-        gravity,
-        thrust_min,
-        thrust_max,
-        torque_max,
-        tau_max,
+        robot,
+        limits,
         gyroscope,
         rotor_inertia,
         rotor_speed,

@@ -19,7 +19,6 @@ fn bench(c: &mut Criterion) {
     };
     c.bench_function("control law evaluation", |b| b.iter(|| ctl.evaluate(black_box(3.7), black_box(&x)).unwrap()));
     let mut g = c.benchmark_group("control law parts");
-    g.bench_function("dynamics quantities + decoupling", |b| b.iter(|| ctl.decoupling(black_box(&x)).unwrap()));
     let model = ctl.model.clone();
     let mut data = AerialManipulatorData::new(&model);
     g.bench_function("dynamics quantities (fk, crba, coriolis, com, ee)", |b| {
@@ -31,7 +30,12 @@ fn bench(c: &mut Criterion) {
             ee_jacobian(&model, &mut data);
         })
     });
-    g.bench_function("decouple only", |b| b.iter(|| fmu_controller::decoupling::decouple(&model, black_box(&data)).unwrap()));
+    g.bench_function("decouple only (dense, diagnostics)", |b| b.iter(|| fmu_controller::decoupling::decouple(&model, black_box(&data)).unwrap()));
+    g.bench_function("decouple_lite (what the law uses)", |b| {
+        b.iter(|| fmu_controller::decoupling::decouple_lite(&model, black_box(&data)).unwrap())
+    });
+    let rp = fmu_controller::reference::ReferenceParams::default();
+    g.bench_function("reference (27)-(33)", |b| b.iter(|| rp.eval(black_box(3.7))));
     g.finish();
 }
 

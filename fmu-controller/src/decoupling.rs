@@ -126,3 +126,69 @@ impl Decoupling {
         s
     }
 }
+
+/// What the law needs of the transformation when products with `C` are taken with vectors
+/// only: the Cholesky factor of `M`, `M⁻¹J_bωᵀ`, `Λ22`, `S2`, `M Zᵀ`, `Λ33` and its factor,
+/// and `J_rg`, `J̇_rg` (which define `Z`, `Ż`).
+pub struct DecouplingLite {
+    pub chol: nalgebra::Cholesky<f64, nalgebra::Const<13>>,
+    pub minv_jbw: M13x3,
+    pub lambda22: M3,
+    pub s2: M13x3,
+    pub mz: M13x7,
+    pub lambda33: M7,
+    pub lambda33_chol: nalgebra::Cholesky<f64, nalgebra::Const<7>>,
+    pub j_rg: M3x7,
+    pub dj_rg: M3x7,
+}
+
+/// Needs forward_kinematics, crba and center_of_mass on `data` (the same formulas as
+/// [`decouple`], which forms every block as a matrix).
+pub fn decouple_lite(_model: &AerialManipulator, data: &AerialManipulatorData) -> Option<DecouplingLite> {
+    let cb = com_body(data);
+    let chol = data.m.cholesky()?;
+    let mut jbw_t = M13x3::zeros();
+    jbw_t.fixed_view_mut::<3, 3>(3, 0).copy_from(&M3::identity());
+    let minv_jbw = chol.solve(&jbw_t);
+    let lambda22 = minv_jbw.fixed_view::<3, 3>(3, 0).into_owned().try_inverse()?;
+    let lambda22 = (lambda22 + lambda22.transpose()) * 0.5;
+    let s2 = minv_jbw * lambda22;
+    let j_rg = cb.j_rg;
+    let mz: M13x7 = data.m.fixed_view::<13, 7>(0, 6) - data.m.fixed_view::<13, 3>(0, 0) * j_rg;
+    let l33: M7 = mz.fixed_view::<7, 7>(6, 0) - j_rg.transpose() * mz.fixed_view::<3, 7>(0, 0);
+    let lambda33 = (l33 + l33.transpose()) * 0.5;
+    let lambda33_chol = lambda33.cholesky()?;
+    Some(DecouplingLite { chol, minv_jbw, lambda22, s2, mz, lambda33, lambda33_chol, j_rg, dj_rg: cb.dj_rg })
+}
+
+impl DecouplingLite {
+    /// `X Zᵀ` for a 7×13 `X`.
+    pub fn times_zt(&self, x: &M7x13) -> M7 {
+        x.fixed_view::<7, 7>(0, 6) - x.fixed_view::<7, 3>(0, 0) * self.j_rg
+    }
+    /// `Zᵀ w = [−J_rg w; 0; w]`.
+    pub fn zt_times(&self, w: &V7) -> V13 {
+        let mut out = V13::zeros();
+        out.fixed_rows_mut::<3>(0).copy_from(&(-(self.j_rg * w)));
+        out.fixed_rows_mut::<7>(6).copy_from(w);
+        out
+    }
+    /// `Żᵀ w = [−J̇_rg w; 0; 0]`.
+    pub fn zdot_t_times(&self, w: &V7) -> V13 {
+        let mut out = V13::zeros();
+        out.fixed_rows_mut::<3>(0).copy_from(&(-(self.dj_rg * w)));
+        out
+    }
+    /// `Z y = y[6..] − J_rgᵀ y[..3]`.
+    pub fn z_times(&self, y: &V13) -> V7 {
+        y.fixed_rows::<7>(6) - self.j_rg.tr_mul(&y.fixed_rows::<3>(0))
+    }
+    /// `ρ = Λ33⁻¹ Z M v`.
+    pub fn rho(&self, v: &V13) -> V7 {
+        self.lambda33_chol.solve(&self.mz.tr_mul(v))
+    }
+    /// `Nᵀ u = M Zᵀ Λ33⁻¹ u`.
+    pub fn n_transpose_times(&self, u: &V7) -> V13 {
+        self.mz * self.lambda33_chol.solve(u)
+    }
+}

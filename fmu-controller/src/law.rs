@@ -3,7 +3,8 @@
 
 use crate::attitude::{attitude_control, AttitudeGains, AttitudeOut};
 use crate::com_control::{com_control, ComGains, ComOut};
-use crate::decoupling::{decouple, Decoupling};
+use crate::decoupling::{decouple, decouple_lite, Decoupling};
+use dynamics::spatial::hat;
 use crate::orientation::{orientation_error, OrientationError};
 use crate::reference::{RefSample, ReferenceParams};
 use crate::robust::{RobustParams, RobustState};
@@ -91,15 +92,23 @@ pub struct ControlOutput {
     pub rho: V7,
     pub ee_position: V3,
     pub ee_r: M3,
-    /// `J = [J1 J2 J3]`, `J̇`, `Λ33`, `Γ33` (for `Λ_z`, `Γ_z` of (19) in diagnostics and tests).
+    /// `J3` (its conditioning is reported).
+    pub j3: M7,
+}
+
+/// The task-space matrices of (17)–(19) in dense form (diagnostics and tests; the law
+/// itself only forms their products with vectors).
+#[derive(Clone, Debug)]
+pub struct TaskMatrices {
     pub j1: M7x3,
     pub j2: M7x3,
+    pub j3: M7,
     pub dj1: M7x3,
     pub dj2: M7x3,
-    pub j3: M7,
     pub dj3: M7,
     pub lambda33: M7,
     pub gamma33: M7,
+    pub decoupling: Decoupling,
 }
 
 /// The controller: an immutable model and parameters, and a preallocated workspace.
@@ -170,14 +179,43 @@ impl Controller {
         self.robust.advance(&p, h);
     }
 
+    /// `J = J_task S`, `J̇ = J̇_task S + J_task Ṡ`, `Λ33`, `Γ33` at `x`, as matrices.
+    pub fn task_matrices(&mut self, x: &AerialManipulatorState) -> Option<TaskMatrices> {
+        let d = self.decoupling(x)?;
+        let data = &*self.data;
+        let jt = task_jacobian(&data.jee);
+        let mut djt = M7x13::zeros();
+        djt.fixed_view_mut::<6, 13>(0, 0).copy_from(&data.djee);
+        let zt = d.z.transpose();
+        Some(TaskMatrices {
+            j1: jt * d.s1,
+            j2: jt * d.s2,
+            j3: jt * zt,
+            dj1: djt * d.s1 + jt * d.s1dot,
+            dj2: djt * d.s2 + jt * d.s2dot,
+            dj3: djt * zt + jt * d.zdot.transpose(),
+            lambda33: d.lambda33,
+            gamma33: d.gamma33,
+            decoupling: d,
+        })
+    }
+
     pub fn evaluate(&mut self, t: f64, x: &AerialManipulatorState) -> Result<ControlOutput, ControlError> {
         if !x.is_finite() {
             return Err(ControlError::NonFiniteState);
         }
-        let d = self.decoupling(x).ok_or(ControlError::SingularMassMatrix)?;
+        {
+            let (model, data) = (&self.model, &mut *self.data);
+            forward_kinematics(model, data, x);
+            crba(model, data);
+            coriolis(model, data);
+            center_of_mass(model, data);
+            ee_jacobian(model, data);
+        }
         let p = &self.params;
         let data = &*self.data;
-        let m = d.m;
+        let d = decouple_lite(&self.model, data).ok_or(ControlError::SingularMassMatrix)?;
+        let m = self.model.total_mass;
         let r = p.reference.eval(t);
         let (r_b, w_b) = (x.r, x.omega_b());
         // CoM loop and desired attitude
@@ -192,10 +230,16 @@ impl Controller {
             &com.big_omega_d,
             &com.big_omega_d_dot,
             &d.lambda22,
-            &d.gamma22,
+            &M3::zeros(),
         );
-        // beyond the paper: cancel the observed base torque in (16)
+        // products with C: only with vectors (Γ = Sᵀ(MṠ + CS), control-law.md)
+        let x2 = d.s2 * w_b; // S2 ω_b
+        let c_x2 = data.c * x2;
+        let ct_x2 = data.c.tr_mul(&x2);
+        let gamma22_w = d.s2.tr_mul(&c_x2); // Γ22 ω_b = S2ᵀ C S2 ω_b
         let mut att = att;
+        att.u2 += gamma22_w;
+        // beyond the paper: cancel the observed base torque in (16)
         let p_b = d.lambda22 * w_b;
         if p.robust.observer_gain > 0.0 {
             let p0 = *self.robust.p0.get_or_insert(p_b);
@@ -206,15 +250,19 @@ impl Controller {
         let jt = task_jacobian(&data.jee);
         let mut djt = M7x13::zeros();
         djt.fixed_view_mut::<6, 13>(0, 0).copy_from(&data.djee);
-        // J = J_task S, J̇ = J̇_task S + J_task Ṡ, using S1 = [R_bᵀ; 0; 0] and S3 = Zᵀ
-        let s1top = d.s1.fixed_view::<3, 3>(0, 0).into_owned();
-        let s1dtop = d.s1dot.fixed_view::<3, 3>(0, 0).into_owned();
-        let j1 = jt.fixed_view::<7, 3>(0, 0) * s1top;
-        let j2 = jt * d.s2;
+        // J3 = J_task Zᵀ as a matrix; J1, J2, J̇ only through their products with vectors
+        // (S1 = [R_bᵀ; 0; 0], Ṡ1 = [−hat(ω_b) R_bᵀ; 0; 0], S3 = Zᵀ, Ṡ3 = Żᵀ)
         let j3 = d.times_zt(&jt);
-        let dj1 = djt.fixed_view::<7, 3>(0, 0) * s1top + jt.fixed_view::<7, 3>(0, 0) * s1dtop;
-        let dj2 = djt * d.s2 + jt * d.s2dot;
-        let dj3 = d.times_zt(&djt) + d.times_zdot_t(&jt);
+        let rbt = r_b.transpose();
+        let jt3 = jt.fixed_view::<7, 3>(0, 0).into_owned();
+        let djt3 = djt.fixed_view::<7, 3>(0, 0).into_owned();
+        let j1_times = |a: &V3| jt3 * (rbt * a);
+        let dj1_times = |a: &V3| djt3 * (rbt * a) - jt3 * (hat(&w_b) * (rbt * a));
+        let j2_times = |a: &V3| jt * (d.s2 * a);
+        // J̇2 ω_b = J̇_task S2 ω_b + J_task Ṡ2 ω_b, Ṡ2 ω_b = M⁻¹J_bωᵀ Λ̇22 ω_b − M⁻¹ Ṁ S2 ω_b
+        let mdot_x2 = c_x2 + ct_x2;
+        let s2dot_w = d.minv_jbw * (d.s2.tr_mul(&mdot_x2)) - d.chol.solve(&mdot_x2);
+        let dj2_w = djt * x2 + jt * s2dot_w;
         let ydot = jt * x.v; // [ṗ_e; ω_e; q̇3]
         let ori = orientation_error(&data.ee_r, &r.r_ed, &ydot.fixed_rows::<3>(3).into_owned(), &r.w_ed);
         let mut y_err = V7::zeros();
@@ -235,9 +283,9 @@ impl Controller {
         let rho = d.rho(&x.v);
         let z = j3 * rho;
         let v_g = data.com_velocity;
-        let z_d = yd_dot - j1 * v_g - j2 * w_b - ky.component_mul(&y_err);
+        let z_d = yd_dot - j1_times(&v_g) - jt * x2 - ky.component_mul(&y_err);
         let z_err = z - z_d;
-        let z_d_dot = yd_ddot - j1 * com.a_g - dj1 * v_g - j2 * att.w_b_dot_cmd - dj2 * w_b - ky.component_mul(&y_err_dot);
+        let z_d_dot = yd_ddot - j1_times(&com.a_g) - dj1_times(&v_g) - j2_times(&att.w_b_dot_cmd) - dj2_w - ky.component_mul(&y_err_dot);
         // J3⁻¹ (Assumption 1): LU inverse, its 1-norm condition number; a damped inverse
         // when ill-conditioned (or singular)
         let inv = j3.lu().try_inverse();
@@ -253,11 +301,17 @@ impl Controller {
         };
         // u3 = J3ᵀ(Λ_z ż_d + Γ_z z_d − K_z z̃) = Λ33 J3⁻¹ ż_d + (Γ33 − Λ33 J3⁻¹ J̇3) J3⁻¹ z_d − J3ᵀ K_z z̃
         let w1 = j3inv * z_d;
-        let u3 = d.lambda33 * (j3inv * z_d_dot - j3inv * (dj3 * w1)) + d.gamma33 * w1 - j3.transpose() * (p.task.kz * z_err);
+        // J̇3 w1 = J̇_task Zᵀ w1 + J_task Żᵀ w1 ; Γ33 w1 = Z C Zᵀ w1 + Z M Żᵀ w1
+        let (zt_w1, zdt_w1) = (d.zt_times(&w1), d.zdot_t_times(&w1));
+        let dj3_w1 = djt * zt_w1 + jt * zdt_w1;
+        let gamma33_w1 = d.z_times(&(data.c * zt_w1 + data.m * zdt_w1));
+        let u3 = d.lambda33 * (j3inv * z_d_dot - j3inv * dj3_w1) + gamma33_w1 - j3.transpose() * (p.task.kz * z_err);
         // (8) and (22): generalized force Tᵀu' = J_gᵀu'1 + J_bωᵀu'2 + Nᵀu'3
         let up1 = r_b * V3::z() * com.u1;
-        let up2 = d.gamma23 * rho + att.u2;
-        let up3 = -d.gamma23.transpose() * w_b + u3;
+        let gamma23_rho = d.s2.tr_mul(&(data.c * d.zt_times(&rho))); // Γ23 ρ = S2ᵀ C Zᵀ ρ
+        let gamma23t_w = d.z_times(&ct_x2); // Γ23ᵀ ω_b = Z Cᵀ S2 ω_b
+        let up2 = gamma23_rho + att.u2;
+        let up3 = -gamma23t_w + u3;
         let mut gen = data.jcom.transpose() * up1 + d.n_transpose_times(&up3);
         for k in 0..3 {
             gen[3 + k] += up2[k];
@@ -298,8 +352,9 @@ impl Controller {
             f[4] = applied[2];
             f[5] = applied[3];
             f.fixed_rows_mut::<7>(6).copy_from(&tau);
-            let u2_applied = d.s2.transpose() * f;
-            self.robust.pending_rate = d.gamma22.transpose() * w_b - d.gamma23 * rho + u2_applied + self.robust.estimate;
+            let u2_applied = d.s2.tr_mul(&f);
+            // Γ22ᵀ ω_b = S2ᵀ Cᵀ S2 ω_b
+            self.robust.pending_rate = d.s2.tr_mul(&ct_x2) - gamma23_rho + u2_applied + self.robust.estimate;
         }
         Ok(ControlOutput {
             thrust,
@@ -323,14 +378,7 @@ impl Controller {
             rho,
             ee_position: data.ee_p,
             ee_r: data.ee_r,
-            j1,
-            j2,
-            dj1,
-            dj2,
             j3,
-            dj3,
-            lambda33: d.lambda33,
-            gamma33: d.gamma33,
         })
     }
 }

@@ -6,7 +6,7 @@ mod common;
 
 use common::*;
 use dynamics::*;
-use fmu_controller::law::{ControlOutput, ControllerParams};
+use fmu_controller::law::{ControlOutput, ControllerParams, TaskMatrices};
 use fmu_controller::types::*;
 
 struct Log {
@@ -20,7 +20,7 @@ struct Log {
     accel_mismatch: f64,
 }
 
-fn lambda_gamma_z(o: &ControlOutput) -> (M7, M7) {
+fn lambda_gamma_z(o: &TaskMatrices) -> (M7, M7) {
     let ji = o.j3.try_inverse().unwrap();
     let lz = ji.transpose() * o.lambda33 * ji;
     let gz = ji.transpose() * (o.gamma33 - o.lambda33 * ji * o.dj3) * ji;
@@ -48,7 +48,7 @@ fn closed_loop_errors_follow_the_error_dynamics_23() {
         let o = ctl.evaluate(t, &x).unwrap();
         let a = aba(&model, &mut data, &x, &gen(&o), &[]).unwrap();
         let mismatch = (a.fixed_rows::<3>(3) - o.attitude.w_b_dot_cmd).norm();
-        let (lambda_z, gamma_z) = lambda_gamma_z(&o);
+        let (lambda_z, gamma_z) = lambda_gamma_z(&ctl.task_matrices(&x).unwrap());
         log.push(Log { w_err: o.attitude.w_err, e_r: o.attitude.e_r, y_err: o.y_err, z_err: o.z_err, lambda_z, gamma_z, accel_mismatch: mismatch });
         let times = [t, t + h / 2.0, t + h / 2.0, t + h];
         let mut stage = 0;

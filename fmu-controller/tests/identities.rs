@@ -132,16 +132,18 @@ fn task_jacobian_derivative_matches_fd_and_body_force_is_along_z() {
     for _ in 0..30 {
         let x = random_state(&ctl.model, &mut rng);
         let t = rng.u(0.0, 20.0);
-        let j3 = fd(&x, &mut |s| ctl.evaluate(t, s).unwrap().j3);
-        let j1 = fd(&x, &mut |s| ctl.evaluate(t, s).unwrap().j1);
-        let j2 = fd(&x, &mut |s| ctl.evaluate(t, s).unwrap().j2);
+        let j3 = fd(&x, &mut |s| ctl.task_matrices(s).unwrap().j3);
+        let j1 = fd(&x, &mut |s| ctl.task_matrices(s).unwrap().j1);
+        let j2 = fd(&x, &mut |s| ctl.task_matrices(s).unwrap().j2);
+        let tm = ctl.task_matrices(&x).unwrap();
         let out = ctl.evaluate(t, &x).unwrap();
+        assert!((out.j3 - tm.j3).norm() < 1e-13 * tm.j3.norm());
         // J1 = [I3; 0; 0]: a pure CoM translation moves the end-effector rigidly, so J̇1 = 0
         let mut i3 = M7x3::zeros();
         i3.fixed_view_mut::<3, 3>(0, 0).copy_from(&Mat3::identity());
-        assert!((out.j1 - i3).norm() < 1e-12, "J1 = {}", out.j1);
-        assert!(out.dj1.norm() < 1e-9 && j1.norm() < 1e-9);
-        ej = ej.max(rel(&out.dj3, &j3)).max(rel(&out.dj2, &j2));
+        assert!((tm.j1 - i3).norm() < 1e-12, "J1 = {}", tm.j1);
+        assert!(tm.dj1.norm() < 1e-9 && j1.norm() < 1e-9);
+        ej = ej.max(rel(&tm.dj3, &j3)).max(rel(&tm.dj2, &j2));
         exy = exy.max(out.generalized[0].abs().max(out.generalized[1].abs()) / out.generalized.norm());
     }
     eprintln!("J̇1, J̇2, J̇3 vs FD {ej:.2e}; body x/y force / |Tᵀu'| {exy:.2e}");
@@ -265,4 +267,54 @@ fn sdot_blocks_match_fd() {
     }
     eprintln!("Ṡ1 {e1:.2e}, Ṡ2 {e2:.2e}");
     assert!(e1 < 1e-7 && e2 < 1e-7, "{e1:e} {e2:e}");
+}
+
+/// The law forms products with C, J and J̇ with vectors only; the same law written with the
+/// dense matrices of `decouple` and `task_matrices` gives the same generalized force.
+#[test]
+fn vector_form_of_the_law_equals_the_dense_form() {
+    // no saturation and no damped inverse: the dense form below is the plain law
+    let mut ctl = controller(ControllerParams { saturate: false, cond_max: f64::INFINITY, ..Default::default() });
+    let mut rng = Rng(99);
+    let mut worst: f64 = 0.0;
+    for _ in 0..50 {
+        let x = random_state(&ctl.model, &mut rng);
+        let t = rng.u(0.0, 20.0);
+        let o = ctl.evaluate(t, &x).unwrap();
+        let tm = ctl.task_matrices(&x).unwrap();
+        let d = &tm.decoupling;
+        let data = ctl.data();
+        let w_b = x.omega_b();
+        let v_g = data.com_velocity;
+        // (16) with the dense Γ22
+        let u2 = d.gamma22 * w_b + d.lambda22 * o.attitude.w_b_dot_cmd;
+        assert!((u2 - o.attitude.u2).norm() < 1e-10 * u2.norm().max(1.0));
+        // (18), (20)
+        let rho = d.rho(&x.v);
+        let z_d = o.z_d;
+        let mut y_err_dot = o.y_err_dot;
+        let ky = ctl.params.task.ky;
+        y_err_dot.component_mul_assign(&ky);
+        let r = &o.reference;
+        let mut ydd = V7::zeros();
+        ydd.fixed_rows_mut::<3>(0).copy_from(&r.x_ed[2]);
+        ydd.fixed_rows_mut::<3>(3).copy_from(&r.dw_ed);
+        let z_d_dot = ydd - tm.j1 * o.com.a_g - tm.dj1 * v_g - tm.j2 * o.attitude.w_b_dot_cmd - tm.dj2 * w_b - y_err_dot;
+        assert!((z_d_dot - o.z_d_dot).norm() < 1e-9 * z_d_dot.norm().max(1.0), "{:e}", (z_d_dot - o.z_d_dot).norm());
+        // (19) and (22) dense
+        let ji = tm.j3.try_inverse().unwrap();
+        let lz = ji.transpose() * tm.lambda33 * ji;
+        let gz = ji.transpose() * (tm.gamma33 - tm.lambda33 * ji * tm.dj3) * ji;
+        let u3 = tm.j3.transpose() * (lz * z_d_dot + gz * z_d - ctl.params.task.kz * o.z_err);
+        let up1 = x.r * Vec3::z() * o.com.u1;
+        let up2 = d.gamma23 * rho + u2;
+        let up3 = -d.gamma23.transpose() * w_b + u3;
+        let mut gen = data.jcom.transpose() * up1 + d.n().transpose() * up3;
+        for k in 0..3 {
+            gen[3 + k] += up2[k];
+        }
+        worst = worst.max((gen - o.generalized).norm() / gen.norm());
+    }
+    eprintln!("vector vs dense form of the law: {worst:.2e}");
+    assert!(worst < 1e-10, "{worst:e}");
 }

@@ -43,7 +43,9 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
     z.fixed_view_mut::<7, 7>(0, 6).copy_from(&M7::identity());
     let mut zdot = M7x13::zeros();
     zdot.fixed_view_mut::<7, 3>(0, 0).copy_from(&(-cb.dj_rg.transpose()));
-    let chol = data.m.cholesky()?;
+    // the blocks the law itself uses (S2, Λ22, M Zᵀ, Λ33, factors)
+    let lite = decouple_lite(model, data)?;
+    let DecouplingLite { chol, minv_jbw, lambda22, s2, mz, lambda33, lambda33_chol, j_rg, .. } = lite;
     // S1 = M⁻¹ J_gᵀ Λ1 with Λ1 = m I (38). The first three columns of M are
     // m [I; hat(r_g); J_rgᵀ] and J_gᵀ = [I; hat(r_g); J_rgᵀ] R_bᵀ, so M⁻¹ J_gᵀ = [R_bᵀ; 0; 0]/m:
     // S1 = [R_bᵀ; 0; 0] and Ṡ1 = [−hat(ω_b) R_bᵀ; 0; 0] in closed form (no solve).
@@ -53,20 +55,9 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
     s1.fixed_view_mut::<3, 3>(0, 0).copy_from(&rbt);
     let mut s1dot = M13x3::zeros();
     s1dot.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-dynamics::spatial::hat(&w_b) * rbt));
-    // S2 = M⁻¹ J_bωᵀ Λ22: J_bωᵀ selects columns 3..6 of M⁻¹
-    let mut jbw_t = M13x3::zeros();
-    jbw_t.fixed_view_mut::<3, 3>(3, 0).copy_from(&M3::identity());
-    let minv_jbw = chol.solve(&jbw_t);
-    let lambda22 = minv_jbw.fixed_view::<3, 3>(3, 0).into_owned().try_inverse()?;
-    let lambda22 = (lambda22 + lambda22.transpose()) * 0.5;
-    let s2 = minv_jbw * lambda22;
     // products with Zᵀ = [−J_rg; 0; I] use its structure: X Zᵀ = X[:, 6..] − X[:, ..3] J_rg
-    let j_rg = cb.j_rg;
     let times_zt = |x: &M13| -> M13x7 { x.fixed_view::<13, 7>(0, 6) - x.fixed_view::<13, 3>(0, 0) * j_rg };
     let z_times = |x: &M13x7| -> M7 { x.fixed_view::<7, 7>(6, 0) - j_rg.transpose() * x.fixed_view::<3, 7>(0, 0) };
-    let mz = times_zt(&data.m);
-    let mut lambda33 = z_times(&mz);
-    lambda33 = (lambda33 + lambda33.transpose()) * 0.5;
     let cs2 = data.c * s2;
     let gamma22 = s2.transpose() * cs2;
     // Γ23 = Λ22 J_bω M⁻¹ C Zᵀ = S2ᵀ C Zᵀ (J_bω Żᵀ = 0)
@@ -74,7 +65,6 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
     let gamma23 = s2.transpose() * czt;
     // Γ33 = Z C Zᵀ + Z M Żᵀ, with Żᵀ = [−J̇_rg; 0; 0]: Z M Żᵀ = −(M Zᵀ)ᵀ[:, ..3] J̇_rg
     let gamma33 = z_times(&czt) - mz.fixed_view::<3, 7>(0, 0).transpose() * cb.dj_rg;
-    let lambda33_chol = lambda33.cholesky()?;
     // Λ̇22 = Λ22 J_bω M⁻¹ Ṁ M⁻¹ J_bωᵀ Λ22 ; Ṡ2 = M⁻¹ J_bωᵀ Λ̇22 − M⁻¹ Ṁ M⁻¹ J_bωᵀ Λ22
     let mdot_s2 = cs2 + data.c.tr_mul(&s2); // Ṁ S2 with Ṁ = C + Cᵀ
     let lambda22dot = s2.transpose() * mdot_s2;

@@ -158,13 +158,18 @@ impl Controller {
 
     /// The dynamics quantities and the decoupling at state `x` (also used by the tests).
     pub fn decoupling(&mut self, x: &AerialManipulatorState) -> Option<Decoupling> {
+        self.dynamics_quantities(x);
+        decouple(&self.model, &self.data)
+    }
+
+    /// FK, M, C, CoM quantities and the end-effector Jacobians at `x`.
+    fn dynamics_quantities(&mut self, x: &AerialManipulatorState) {
         let (model, data) = (&self.model, &mut *self.data);
         forward_kinematics(model, data, x);
         crba(model, data);
         coriolis(model, data);
         center_of_mass(model, data);
         ee_jacobian(model, data);
-        decouple(model, data)
     }
 
     pub fn data(&self) -> &AerialManipulatorData {
@@ -204,14 +209,7 @@ impl Controller {
         if !x.is_finite() {
             return Err(ControlError::NonFiniteState);
         }
-        {
-            let (model, data) = (&self.model, &mut *self.data);
-            forward_kinematics(model, data, x);
-            crba(model, data);
-            coriolis(model, data);
-            center_of_mass(model, data);
-            ee_jacobian(model, data);
-        }
+        self.dynamics_quantities(x);
         let p = &self.params;
         let data = &*self.data;
         let d = decouple_lite(&self.model, data).ok_or(ControlError::SingularMassMatrix)?;

@@ -125,11 +125,17 @@ class Fmu:
         st = self.lib.fmi2GetString(c, vrs, n, out)
         return st, [x.decode() for x in out]
 
-    def init(self, c, start=0.0, stop=None, params=None):
+    def enter_init(self, c, start=0.0, stop=None, params=None, strings=None):
+        """SetupExperiment, EnterInitializationMode and the given Real / String parameters."""
         assert self.lib.fmi2SetupExperiment(c, 0, 0.0, start, int(stop is not None), stop or 0.0) == OK
         assert self.lib.fmi2EnterInitializationMode(c) == OK
         if params:
             assert self.set_real(c, list(params), list(params.values())) == OK
+        if strings:
+            assert self.set_string(c, list(strings), list(strings.values())) == OK
+
+    def init(self, c, start=0.0, stop=None, params=None):
+        self.enter_init(c, start, stop, params)
         assert self.lib.fmi2ExitInitializationMode(c) == OK
 
     def get_state(self, c):

@@ -67,9 +67,7 @@ def test_a_non_rotation_input_is_refused(fmu):
 
 def test_invalid_gains_are_refused_at_initialization(fmu):
     c = fmu.instantiate("gains")
-    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
-    assert fmu.lib.fmi2EnterInitializationMode(c) == OK
-    assert fmu.set_real(c, ["LambdaBar2[2]"], [0.0]) == OK
+    fmu.enter_init(c, params={"LambdaBar2[2]": 0.0})
     assert fmu.lib.fmi2ExitInitializationMode(c) == ERROR
     assert "LambdaBar2[2] must be > 0" in fmu.messages(ERROR)[-1]
     fmu.lib.fmi2FreeInstance(c)
@@ -78,9 +76,7 @@ def test_invalid_gains_are_refused_at_initialization(fmu):
 def test_robust_state_rolls_back_bit_identically(fmu):
     import ctypes as C
     c = fmu.instantiate("robust")
-    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
-    assert fmu.lib.fmi2EnterInitializationMode(c) == OK
-    assert fmu.set_real(c, ["robust.lagTimeConstant", "robust.observerGain"], [0.045, 10.0]) == OK
+    fmu.enter_init(c, params={"robust.lagTimeConstant": 0.045, "robust.observerGain": 10.0})
     assert fmu.lib.fmi2ExitInitializationMode(c) == OK
 
     def run(k0, n):

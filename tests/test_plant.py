@@ -119,10 +119,7 @@ def set_case(fmu, c, p, R, q, v, u):
     params.update(zip(names("base0.omega", 3), v[3:6]))
     params.update(zip(names("q0", 7), q))
     params.update(zip(names("qd0", 7), v[6:]))
-    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
-    assert fmu.lib.fmi2EnterInitializationMode(c) == OK
-    assert fmu.set_real(c, list(params), list(params.values())) == OK
-    assert fmu.lib.fmi2ExitInitializationMode(c) == OK
+    fmu.init(c, params=params)
     inputs = {"thrust": u["thrust"]}
     for k in ("torque", "tau", "base.force", "base.moment", "ee.force", "ee.moment"):
         inputs.update(zip(names(k, len(u[k])), u[k]))
@@ -182,9 +179,7 @@ def write_urdf(tmp_path, old, new):
 def test_bad_robot_descriptions_fail_initialization_with_a_clear_error(fmu, tmp_path, edit, expect):
     path = write_urdf(tmp_path, *edit) if edit else str(tmp_path / "missing.urdf")
     c = fmu.instantiate("badurdf")
-    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
-    assert fmu.lib.fmi2EnterInitializationMode(c) == OK
-    assert fmu.set_string(c, ["robotDescription"], [path]) == OK
+    fmu.enter_init(c, strings={"robotDescription": path})
     assert fmu.lib.fmi2ExitInitializationMode(c) == ERROR
     msg = fmu.messages(ERROR)[-1]
     assert "robotDescription" in msg and expect in msg, msg
@@ -193,9 +188,7 @@ def test_bad_robot_descriptions_fail_initialization_with_a_clear_error(fmu, tmp_
 
 def test_a_non_orthonormal_initial_rotation_is_refused(fmu):
     c = fmu.instantiate("badR")
-    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
-    assert fmu.lib.fmi2EnterInitializationMode(c) == OK
-    assert fmu.set_real(c, ["base0.R[1,2]"], [0.1]) == OK
+    fmu.enter_init(c, params={"base0.R[1,2]": 0.1})
     assert fmu.lib.fmi2ExitInitializationMode(c) == ERROR
     assert "base0.R is not a rotation matrix" in fmu.messages(ERROR)[-1]
     fmu.lib.fmi2FreeInstance(c)
@@ -205,9 +198,7 @@ def test_a_user_urdf_path_is_loaded(fmu, tmp_path):
     # the same robot with a heavier helicopter: the total mass shows in the free-fall energy
     path = write_urdf(tmp_path, '<mass value="37.6"/>', '<mass value="40.6"/>')
     c = fmu.instantiate("userurdf")
-    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
-    assert fmu.lib.fmi2EnterInitializationMode(c) == OK
-    assert fmu.set_string(c, ["robotDescription"], [path]) == OK
+    fmu.enter_init(c, strings={"robotDescription": path})
     assert fmu.lib.fmi2ExitInitializationMode(c) == OK
     st, (e, zg) = fmu.get_real(c, ["energy", "com.position[3]"])
     assert st == OK and abs(e - 57.8 * 9.81 * zg) < 1e-9 * e
@@ -216,9 +207,7 @@ def test_a_user_urdf_path_is_loaded(fmu, tmp_path):
 
 def test_joint_limit_violation_is_flagged_and_logged_once(fmu):
     c = fmu.instantiate("limits")
-    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
-    assert fmu.lib.fmi2EnterInitializationMode(c) == OK
-    assert fmu.set_real(c, ["q0[7]", "qd0[7]", "g"], [math.radians(169.0), 3.0, 0.0]) == OK
+    fmu.enter_init(c, params={"q0[7]": math.radians(169.0), "qd0[7]": 3.0, "g": 0.0})
     assert fmu.lib.fmi2ExitInitializationMode(c) == OK
     flag = fmu.vr("jointLimit[7]")
     import ctypes as C

@@ -24,7 +24,7 @@ pub struct Decoupling {
     pub gamma23: SMatrix3x7,
     pub gamma33: M7,
     /// `M Zᵀ` (13×7) and the Cholesky factor of `Λ33`: `N = Λ33⁻¹ (M Zᵀ)ᵀ` is applied
-    /// through them (see [`Decoupling::rho`], [`Decoupling::n_transpose_times`]).
+    /// through them (see [`Decoupling::rho`], [`Decoupling::n`]).
     pub mz: M13x7,
     /// `J_rg`, `J̇_rg` (3×7), which define `Z` and `Ż`.
     pub j_rg: M3x7,
@@ -73,25 +73,11 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
 }
 
 impl Decoupling {
-    /// `X Zᵀ = X[:, 6..] − X[:, ..3] J_rg` for a 7×13 `X`.
-    pub fn times_zt(&self, x: &M7x13) -> M7 {
-        x.fixed_view::<7, 7>(0, 6) - x.fixed_view::<7, 3>(0, 0) * self.j_rg
-    }
-
-    /// `X Żᵀ = −X[:, ..3] J̇_rg` for a 7×13 `X`.
-    pub fn times_zdot_t(&self, x: &M7x13) -> M7 {
-        -(x.fixed_view::<7, 3>(0, 0) * self.dj_rg)
-    }
-
     /// `ρ = N v = Λ33⁻¹ Z M v`.
     pub fn rho(&self, v: &V13) -> V7 {
         self.lambda33_chol.solve(&(self.mz.transpose() * v))
     }
 
-    /// `Nᵀ u = M Zᵀ Λ33⁻¹ u`.
-    pub fn n_transpose_times(&self, u: &V7) -> V13 {
-        self.mz * self.lambda33_chol.solve(u)
-    }
 
     /// `N = Λ33⁻¹ Z M` (7×13), formed explicitly (tests, diagnostics).
     pub fn n(&self) -> M7x13 {

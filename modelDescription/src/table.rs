@@ -62,8 +62,6 @@ pub enum Dependencies {
 pub struct Variable {
     pub name: String,
     pub vr: Vr,
-    /// Index into the values array of its type.
-    pub slot: usize,
     pub ty: VarType,
     pub causality: Causality,
     pub variability: Variability,
@@ -145,7 +143,6 @@ impl Var {
             v: Variable {
                 name: name.into(),
                 vr: 0,
-                slot: 0,
                 ty,
                 causality: Causality::Local,
                 variability: if ty == VarType::Real { Variability::Continuous } else { Variability::Discrete },
@@ -251,16 +248,6 @@ impl Var {
 #[derive(Clone, Debug, Default)]
 pub struct Table {
     pub vars: Vec<Variable>,
-    counts: [usize; 4],
-}
-
-fn type_index(t: VarType) -> usize {
-    match t {
-        VarType::Real => 0,
-        VarType::Integer => 1,
-        VarType::Boolean => 2,
-        VarType::String => 3,
-    }
 }
 
 impl Table {
@@ -273,9 +260,6 @@ impl Table {
         let mut v = var.v;
         assert!(!self.vars.iter().any(|w| w.name == v.name), "duplicate variable name {}", v.name);
         v.vr = self.vars.len() as Vr;
-        let ti = type_index(v.ty);
-        v.slot = self.counts[ti];
-        self.counts[ti] += 1;
         let vr = v.vr;
         self.vars.push(v);
         vr
@@ -318,11 +302,6 @@ impl Table {
             }
         }
         first.unwrap()
-    }
-
-    /// Number of variables of each type (real, integer, boolean, string).
-    pub fn counts(&self) -> [usize; 4] {
-        self.counts
     }
 
     pub fn by_name(&self, name: &str) -> Option<&Variable> {

@@ -43,9 +43,21 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
     z.fixed_view_mut::<7, 7>(0, 6).copy_from(&M7::identity());
     let mut zdot = M7x13::zeros();
     zdot.fixed_view_mut::<7, 3>(0, 0).copy_from(&(-cb.dj_rg.transpose()));
-    // the blocks the law itself uses (S2, Λ22, M Zᵀ, Λ33, factors)
-    let lite = decouple_lite(model, data)?;
-    let DecouplingLite { chol, minv_jbw, lambda22, s2, mz, lambda33, lambda33_chol, j_rg, .. } = lite;
+    // the textbook route, eqs (5)–(7): a Cholesky factorization of M, S2 = M⁻¹J_bωᵀΛ22 with
+    // Λ22 = (J_bω M⁻¹ J_bωᵀ)⁻¹, Λ33 = Z M Zᵀ (the law uses the closed forms of
+    // [`decouple_lite`], tested equal to these)
+    let chol = data.m.cholesky()?;
+    let mut jbw_t = M13x3::zeros();
+    jbw_t.fixed_view_mut::<3, 3>(3, 0).copy_from(&M3::identity());
+    let minv_jbw = chol.solve(&jbw_t);
+    let lambda22 = minv_jbw.fixed_view::<3, 3>(3, 0).into_owned().try_inverse()?;
+    let lambda22 = (lambda22 + lambda22.transpose()) * 0.5;
+    let s2 = minv_jbw * lambda22;
+    let j_rg = cb.j_rg;
+    let mz: M13x7 = data.m * z.transpose();
+    let l33: M7 = z * mz;
+    let lambda33 = (l33 + l33.transpose()) * 0.5;
+    let lambda33_chol = lambda33.cholesky()?;
     // S1 = M⁻¹ J_gᵀ Λ1 with Λ1 = m I (38). The first three columns of M are
     // m [I; hat(r_g); J_rgᵀ] and J_gᵀ = [I; hat(r_g); J_rgᵀ] R_bᵀ, so M⁻¹ J_gᵀ = [R_bᵀ; 0; 0]/m:
     // S1 = [R_bᵀ; 0; 0] and Ṡ1 = [−hat(ω_b) R_bᵀ; 0; 0] in closed form (no solve).
@@ -103,38 +115,57 @@ impl Decoupling {
     }
 }
 
-/// What the law needs of the transformation when products with `C` are taken with vectors
-/// only: the Cholesky factor of `M`, `M⁻¹J_bωᵀ`, `Λ22`, `S2`, `M Zᵀ`, `Λ33` and its factor,
-/// and `J_rg`, `J̇_rg` (which define `Z`, `Ż`).
+/// What the law needs of the transformation, in closed form from the blocks of `M` (no
+/// 13×13 factorization): with `v = [v_b; ω_b; q̇]` and the first three columns of `M` equal
+/// to `m [I; hat(r_g); J_rgᵀ]`, eliminating `v_b` leaves the Schur complement
+/// `M̃ = [[M̃_ωω, M̃_ωq], [M̃_qω, Λ33]]` with `Λ33 = M_qq − m J_rgᵀJ_rg = Z M Zᵀ`, and
+/// then, eqs (5)–(7),
+/// - `Λ22 = (J_bω M⁻¹ J_bωᵀ)⁻¹ = M̃_ωω − M̃_ωq Λ33⁻¹ M̃_qω`,
+/// - `S2 = M⁻¹ J_bωᵀ Λ22 = [−A − J_rg K; I; K]` with `A = M_bω/m`, `K = −Λ33⁻¹ M̃_qω`,
+/// - `M Zᵀ = [0; M̃_ωq; Λ33]`, so `N = Λ33⁻¹ Z M = [0, −K, I]`.
+///
+/// [`decouple`] forms the same quantities with a Cholesky factorization of `M` (tested equal).
+#[derive(Clone, Debug)]
 pub struct DecouplingLite {
-    pub chol: nalgebra::Cholesky<f64, nalgebra::Const<13>>,
-    pub minv_jbw: M13x3,
+    pub m: f64,
     pub lambda22: M3,
-    pub s2: M13x3,
-    pub mz: M13x7,
     pub lambda33: M7,
     pub lambda33_chol: nalgebra::Cholesky<f64, nalgebra::Const<7>>,
+    /// `K = −Λ33⁻¹ M̃_qω`: the joint rows of `S2` (and `N = [0, −K, I]`).
+    pub k: M7x3,
+    pub s2: M13x3,
+    /// `J_rg`, `J̇_rg` (3×7), which define `Z` and `Ż`.
     pub j_rg: M3x7,
     pub dj_rg: M3x7,
 }
 
-/// Needs forward_kinematics, crba and center_of_mass on `data` (the same formulas as
-/// [`decouple`], which forms every block as a matrix).
-pub fn decouple_lite(_model: &AerialManipulator, data: &AerialManipulatorData) -> Option<DecouplingLite> {
+/// Needs forward_kinematics, crba and center_of_mass on `data`. `None` when `M` is not
+/// positive definite (Λ33 or Λ22 is not).
+pub fn decouple_lite(model: &AerialManipulator, data: &AerialManipulatorData) -> Option<DecouplingLite> {
+    let m = model.total_mass;
     let cb = com_body(data);
-    let chol = data.m.cholesky()?;
-    let mut jbw_t = M13x3::zeros();
-    jbw_t.fixed_view_mut::<3, 3>(3, 0).copy_from(&M3::identity());
-    let minv_jbw = chol.solve(&jbw_t);
-    let lambda22 = minv_jbw.fixed_view::<3, 3>(3, 0).into_owned().try_inverse()?;
-    let lambda22 = (lambda22 + lambda22.transpose()) * 0.5;
-    let s2 = minv_jbw * lambda22;
+    let mm = &data.m;
     let j_rg = cb.j_rg;
-    let mz: M13x7 = data.m.fixed_view::<13, 7>(0, 6) - data.m.fixed_view::<13, 3>(0, 0) * j_rg;
-    let l33: M7 = mz.fixed_view::<7, 7>(6, 0) - j_rg.transpose() * mz.fixed_view::<3, 7>(0, 0);
+    let a: M3 = mm.fixed_view::<3, 3>(0, 3) / m;
+    // M̃_qω = M_qω − m J_rgᵀ A, M̃_ωω = M_ωω − m Aᵀ A, Λ33 = M_qq − m J_rgᵀ J_rg
+    let mt_qw: M7x3 = mm.fixed_view::<7, 3>(6, 3) - (j_rg.transpose() * a) * m;
+    let mt_ww: M3 = mm.fixed_view::<3, 3>(3, 3) - a.tr_mul(&a) * m;
+    let l33: M7 = mm.fixed_view::<7, 7>(6, 6) - j_rg.tr_mul(&j_rg) * m;
     let lambda33 = (l33 + l33.transpose()) * 0.5;
     let lambda33_chol = lambda33.cholesky()?;
-    Some(DecouplingLite { chol, minv_jbw, lambda22, s2, mz, lambda33, lambda33_chol, j_rg, dj_rg: cb.dj_rg })
+    let k = -lambda33_chol.solve(&mt_qw);
+    let l22 = mt_ww + mt_qw.tr_mul(&k);
+    let lambda22 = (l22 + l22.transpose()) * 0.5;
+    // positive definite (Sylvester): Λ22 and Λ33 both are iff M is
+    let minor2 = lambda22[(0, 0)] * lambda22[(1, 1)] - lambda22[(0, 1)] * lambda22[(1, 0)];
+    if !(lambda22[(0, 0)] > 0.0 && minor2 > 0.0 && lambda22.determinant() > 0.0) {
+        return None;
+    }
+    let mut s2 = M13x3::zeros();
+    s2.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-a - j_rg * k));
+    s2.fixed_view_mut::<3, 3>(3, 0).copy_from(&M3::identity());
+    s2.fixed_view_mut::<7, 3>(6, 0).copy_from(&k);
+    Some(DecouplingLite { m, lambda22, lambda33, lambda33_chol, k, s2, j_rg, dj_rg: cb.dj_rg })
 }
 
 impl DecouplingLite {
@@ -159,12 +190,25 @@ impl DecouplingLite {
     pub fn z_times(&self, y: &V13) -> V7 {
         y.fixed_rows::<7>(6) - self.j_rg.tr_mul(&y.fixed_rows::<3>(0))
     }
-    /// `ρ = Λ33⁻¹ Z M v`.
+    /// `ρ = N v = q̇ − K ω_b`, eq (7).
     pub fn rho(&self, v: &V13) -> V7 {
-        self.lambda33_chol.solve(&self.mz.tr_mul(v))
+        v.fixed_rows::<7>(6) - self.k * v.fixed_rows::<3>(3)
     }
-    /// `Nᵀ u = M Zᵀ Λ33⁻¹ u`.
+    /// `Nᵀ u = [0; −Kᵀ u; u]`.
     pub fn n_transpose_times(&self, u: &V7) -> V13 {
-        self.mz * self.lambda33_chol.solve(u)
+        let mut out = V13::zeros();
+        out.fixed_rows_mut::<3>(3).copy_from(&(-self.k.tr_mul(u)));
+        out.fixed_rows_mut::<7>(6).copy_from(u);
+        out
+    }
+    /// `Ṡ2 ω` from `y = Ṁ S2 ω`: with `M⁻¹ = S Λ⁻¹ Sᵀ` and `Λ̇22 ω = S2ᵀ y`, the term
+    /// `M⁻¹J_bωᵀ Λ̇22 ω` cancels the `S2` part of `M⁻¹ y`, leaving
+    /// `Ṡ2 ω = −S1 S1ᵀ y / m − Zᵀ Λ33⁻¹ Z y` and `S1 S1ᵀ = diag(I, 0, 0)`.
+    pub fn s2dot_times(&self, mdot_s2w: &V13) -> V13 {
+        let mut out = -self.zt_times(&self.lambda33_chol.solve(&self.z_times(mdot_s2w)));
+        for i in 0..3 {
+            out[i] -= mdot_s2w[i] / self.m;
+        }
+        out
     }
 }

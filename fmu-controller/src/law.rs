@@ -259,7 +259,7 @@ impl Controller {
         let j2_times = |a: &V3| jt * (d.s2 * a);
         // J̇2 ω_b = J̇_task S2 ω_b + J_task Ṡ2 ω_b, Ṡ2 ω_b = M⁻¹J_bωᵀ Λ̇22 ω_b − M⁻¹ Ṁ S2 ω_b
         let mdot_x2 = c_x2 + ct_x2;
-        let s2dot_w = d.minv_jbw * (d.s2.tr_mul(&mdot_x2)) - d.chol.solve(&mdot_x2);
+        let s2dot_w = d.s2dot_times(&mdot_x2);
         let dj2_w = djt * x2 + jt * s2dot_w;
         let ydot = jt * x.v; // [ṗ_e; ω_e; q̇3]
         let ori = orientation_error(&data.ee_r, &r.r_ed, &ydot.fixed_rows::<3>(3).into_owned(), &r.w_ed);

@@ -104,6 +104,38 @@ fn decoupling_identities_hold_on_random_states() {
     assert!(worst < 1e-10, "{worst:e}");
 }
 
+/// The law's closed forms (Schur complements of `M`, no 13×13 factorization) equal the
+/// textbook ones of `decouple` (Cholesky of `M`, `S2 = M⁻¹J_bωᵀΛ22`, `N = Λ33⁻¹ Z M`).
+#[test]
+fn closed_form_decoupling_equals_the_factorized_one() {
+    let mut ctl = controller(ControllerParams::default());
+    let mut rng = Rng(5);
+    let mut worst: f64 = 0.0;
+    for _ in 0..100 {
+        let x = random_state(&ctl.model, &mut rng);
+        let d = ctl.decoupling(&x).unwrap();
+        let data = ctl.data();
+        let l = fmu_controller::decoupling::decouple_lite(&ctl.model, data).unwrap();
+        let u = V7::from_fn(|_, _| rng.u(-10.0, 10.0));
+        let w = x.omega_b();
+        let mdot = data.c + data.c.transpose();
+        let pairs = [
+            rel(&l.s2, &d.s2),
+            rel(&l.lambda22, &d.lambda22),
+            rel(&l.lambda33, &d.lambda33),
+            rel(&l.rho(&x.v), &d.rho(&x.v)),
+            rel(&l.n_transpose_times(&u), &(d.n().transpose() * u)),
+            rel(&l.s2dot_times(&(mdot * (l.s2 * w))), &(d.s2dot * w)),
+            rel(&(l.times_zt(&d.n()) ), &(d.n() * d.z.transpose())),
+        ];
+        for e in pairs {
+            worst = worst.max(e);
+        }
+    }
+    eprintln!("closed-form vs factorized decoupling: {worst:.2e}");
+    assert!(worst < 1e-11, "{worst:e}");
+}
+
 #[test]
 fn lambda_dot_is_gamma_plus_gamma_transpose_and_sdot_matches_fd() {
     let mut ctl = controller(ControllerParams::default());

@@ -8,10 +8,11 @@ pub fn composite_inertias<const N: usize, const NV: usize>(model: &Model<N, NV>,
     data.yc = data.y;
     data.yc_base = data.y_base;
     for jx in (0..N).rev() {
-        let yc = data.yc[jx];
+        // topological order: the parent k < jx
+        let (lo, hi) = data.yc.split_at_mut(jx);
         match model.bodies[jx].parent {
-            BodyRef::Base => data.yc_base += yc,
-            BodyRef::Link(k) => data.yc[k] += yc,
+            BodyRef::Base => data.yc_base += &hi[0],
+            BodyRef::Link(k) => lo[k] += &hi[0],
         }
     }
 }

@@ -4,28 +4,44 @@
 
 use crate::data::Data;
 use crate::model::{BodyRef, Model};
-use crate::spatial::{force_cross_matrix_bar, motion_cross_matrix, Mat6, Vec6};
+use crate::spatial::{ang, hat, lin, Mat3, Mat6, Vec6};
 
 /// `B = ½ (v×* Y − Y v× + (Y v)×̄*)`; with `v×* = −(v×)ᵀ` and `Y = Yᵀ`, `v×* Y = −(Y v×)ᵀ`,
-/// so one product `P = Y (v×)` gives `B = ½ (H̄ − P − Pᵀ)`.
-fn b_matrix(y: &Mat6, ov: &Vec6) -> Mat6 {
+/// so one product `P = Y (v×)` gives `B = ½ (H̄ − P − Pᵀ)`. `P` is formed by 3×3 blocks:
+/// with `v× = [[ŵ, û], [0, ŵ]]`, `P = [[Y11 ŵ, Y11 û + Y12 ŵ], [Y21 ŵ, Y21 û + Y22 ŵ]]`.
+fn b_matrix_into(y: &Mat6, ov: &Vec6, b: &mut Mat6) {
     let h = y * ov;
-    let p = y * motion_cross_matrix(ov);
-    (force_cross_matrix_bar(&h) - p - p.transpose()) * 0.5
+    let (wh, uh) = (hat(&ang(ov)), hat(&lin(ov)));
+    let (hl, ha) = (hat(&lin(&h)), hat(&ang(&h)));
+    let y11 = y.fixed_view::<3, 3>(0, 0).into_owned();
+    let y12 = y.fixed_view::<3, 3>(0, 3).into_owned();
+    let y21 = y.fixed_view::<3, 3>(3, 0).into_owned();
+    let y22 = y.fixed_view::<3, 3>(3, 3).into_owned();
+    let p11: Mat3 = y11 * wh;
+    let p12: Mat3 = y11 * uh + y12 * wh;
+    let p21: Mat3 = y21 * wh;
+    let p22: Mat3 = y21 * uh + y22 * wh;
+    b.fixed_view_mut::<3, 3>(0, 0).copy_from(&((p11 + p11.transpose()) * -0.5));
+    b.fixed_view_mut::<3, 3>(0, 3).copy_from(&((hl + p12 + p21.transpose()) * -0.5));
+    b.fixed_view_mut::<3, 3>(3, 0).copy_from(&((hl + p21 + p12.transpose()) * -0.5));
+    b.fixed_view_mut::<3, 3>(3, 3).copy_from(&((ha + p22 + p22.transpose()) * -0.5));
 }
 
 /// Fills `c` (and the composites `yc`, `bc`). Needs forward_kinematics.
 pub fn coriolis<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mut Data<N, NV>) {
     data.yc = data.y;
     data.yc_base = data.y_base;
-    data.bc_base = b_matrix(&data.y_base, &data.ov_base);
+    b_matrix_into(&data.y_base, &data.ov_base, &mut data.bc_base);
     for jx in 0..N {
-        data.bc[jx] = b_matrix(&data.y[jx], &data.ov[jx]);
+        b_matrix_into(&data.y[jx], &data.ov[jx], &mut data.bc[jx]);
     }
     for jx in (0..N).rev() {
         let cj = 6 + jx;
         let (s, ds) = (data.s(cj), data.ds(cj));
-        let (yc, bc) = (data.yc[jx], data.bc[jx]);
+        // bodies are in topological order: the parent k < jx, so split there
+        let (yc_lo, yc_hi) = data.yc.split_at_mut(jx);
+        let (bc_lo, bc_hi) = data.bc.split_at_mut(jx);
+        let (yc, bc) = (&yc_hi[0], &bc_hi[0]);
         let dfdv = yc * ds + bc * s;
         data.dfdv.fixed_view_mut::<6, 1>(0, cj).copy_from(&dfdv);
         // row cj, columns of the subtree of jx (jx itself included)
@@ -34,15 +50,15 @@ pub fn coriolis<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mu
         }
         // row cj, columns of the ancestors (arm joints, then the six base columns)
         let ag = yc * s;
-        let tmp = bc.transpose() * s; // (sᵀ Bc)ᵀ
+        let tmp = bc.tr_mul(&s); // (sᵀ Bc)ᵀ
+        let col = |k: usize| ag.dot(&data.dj.fixed_view::<6, 1>(0, k)) + tmp.dot(&data.j.fixed_view::<6, 1>(0, k));
         let mut b = model.bodies[jx].parent;
         while let BodyRef::Link(k) = b {
-            let ck = 6 + k;
-            data.c[(cj, ck)] = ag.dot(&data.ds(ck)) + tmp.dot(&data.s(ck));
+            data.c[(cj, 6 + k)] = col(6 + k);
             b = model.bodies[k].parent;
         }
         for ck in 0..6 {
-            data.c[(cj, ck)] = ag.dot(&data.ds(ck)) + tmp.dot(&data.s(ck));
+            data.c[(cj, ck)] = col(ck);
         }
         // non-supporting pairs of a tree
         for kx in 0..jx {
@@ -59,16 +75,15 @@ pub fn coriolis<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mu
                 data.bc_base += bc;
             }
             BodyRef::Link(k) => {
-                data.yc[k] += yc;
-                data.bc[k] += bc;
+                yc_lo[k] += yc;
+                bc_lo[k] += bc;
             }
         }
     }
     // base rows: every column is in the base's subtree
-    let jb = data.j.fixed_view::<6, 6>(0, 0).into_owned();
-    let djb = data.dj.fixed_view::<6, 6>(0, 0).into_owned();
+    let jb = data.j.fixed_view::<6, 6>(0, 0);
+    let djb = data.dj.fixed_view::<6, 6>(0, 0);
     let dfdv_b = data.yc_base * djb + data.bc_base * jb;
     data.dfdv.fixed_view_mut::<6, 6>(0, 0).copy_from(&dfdv_b);
-    let rows = jb.transpose() * data.dfdv;
-    data.c.fixed_view_mut::<6, NV>(0, 0).copy_from(&rows);
+    jb.tr_mul_to(&data.dfdv, &mut data.c.fixed_view_mut::<6, NV>(0, 0));
 }

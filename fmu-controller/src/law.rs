@@ -4,15 +4,12 @@
 use crate::attitude::{attitude_control, AttitudeGains, AttitudeOut};
 use crate::com_control::{com_control, ComGains, ComOut};
 use crate::decoupling::{decouple, decouple_lite, Decoupling};
-use dynamics::spatial::hat;
 use crate::orientation::{orientation_error, OrientationError};
 use crate::reference::{RefSample, ReferenceParams};
 use crate::robust::{RobustParams, RobustState};
+use crate::task::{TaskJacobian, Q3};
 use crate::types::*;
 use dynamics::*;
-
-/// Index of `q3` in `v`.
-const Q3: usize = 6 + 2;
 
 /// Task gains (Table II).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -121,16 +118,6 @@ pub struct Controller {
     lambda_bar_inv: M3,
 }
 
-/// Task Jacobian rows: `[J_ee (6 rows); e_q3ᵀ]`.
-fn task_jacobian(jee: &SMatrix6x13) -> M7x13 {
-    let mut j = M7x13::zeros();
-    j.fixed_view_mut::<6, 13>(0, 0).copy_from(jee);
-    j[(6, Q3)] = 1.0;
-    j
-}
-
-type SMatrix6x13 = nalgebra::SMatrix<f64, 6, 13>;
-
 /// Why an evaluation failed (never NaN out: the caller reports it).
 #[derive(Clone, Debug, PartialEq)]
 pub enum ControlError {
@@ -188,9 +175,8 @@ impl Controller {
     pub fn task_matrices(&mut self, x: &AerialManipulatorState) -> Option<TaskMatrices> {
         let d = self.decoupling(x)?;
         let data = &*self.data;
-        let jt = task_jacobian(&data.jee);
-        let mut djt = M7x13::zeros();
-        djt.fixed_view_mut::<6, 13>(0, 0).copy_from(&data.djee);
+        let tj = TaskJacobian { jee: &data.jee, djee: &data.djee };
+        let (jt, djt) = (tj.dense(), tj.dot_dense());
         let zt = d.z.transpose();
         Some(TaskMatrices {
             j1: jt * d.s1,
@@ -245,23 +231,22 @@ impl Controller {
             att.u2 -= self.robust.estimate;
         }
         // task (17)–(20)
-        let jt = task_jacobian(&data.jee);
-        let mut djt = M7x13::zeros();
-        djt.fixed_view_mut::<6, 13>(0, 0).copy_from(&data.djee);
+        let tj = TaskJacobian { jee: &data.jee, djee: &data.djee };
         // J3 = J_task Zᵀ as a matrix; J1, J2, J̇ only through their products with vectors
         // (S1 = [R_bᵀ; 0; 0], Ṡ1 = [−hat(ω_b) R_bᵀ; 0; 0], S3 = Zᵀ, Ṡ3 = Żᵀ)
-        let j3 = d.times_zt(&jt);
+        let j3 = tj.times_zt(&d.j_rg);
         let rbt = r_b.transpose();
-        let jt3 = jt.fixed_view::<7, 3>(0, 0).into_owned();
-        let djt3 = djt.fixed_view::<7, 3>(0, 0).into_owned();
-        let j1_times = |a: &V3| jt3 * (rbt * a);
-        let dj1_times = |a: &V3| djt3 * (rbt * a) - jt3 * (hat(&w_b) * (rbt * a));
-        let j2_times = |a: &V3| jt * (d.s2 * a);
+        let j1_times = |a: &V3| tj.times_linear(&(rbt * a));
+        let dj1_times = |a: &V3| {
+            let b = rbt * a;
+            tj.dot_times_linear(&b) - tj.times_linear(&w_b.cross(&b))
+        };
+        let j2_times = |a: &V3| tj.times(&(d.s2 * a));
         // J̇2 ω_b = J̇_task S2 ω_b + J_task Ṡ2 ω_b, Ṡ2 ω_b = M⁻¹J_bωᵀ Λ̇22 ω_b − M⁻¹ Ṁ S2 ω_b
         let mdot_x2 = c_x2 + ct_x2;
         let s2dot_w = d.s2dot_times(&mdot_x2);
-        let dj2_w = djt * x2 + jt * s2dot_w;
-        let ydot = jt * x.v; // [ṗ_e; ω_e; q̇3]
+        let dj2_w = tj.dot_times(&x2) + tj.times(&s2dot_w);
+        let ydot = tj.times(&x.v); // [ṗ_e; ω_e; q̇3]
         let ori = orientation_error(&data.ee_r, &r.r_ed, &ydot.fixed_rows::<3>(3).into_owned(), &r.w_ed);
         let mut y_err = V7::zeros();
         y_err.fixed_rows_mut::<3>(0).copy_from(&(data.ee_p - r.x_ed[0]));
@@ -281,7 +266,7 @@ impl Controller {
         let rho = d.rho(&x.v);
         let z = j3 * rho;
         let v_g = data.com_velocity;
-        let z_d = yd_dot - j1_times(&v_g) - jt * x2 - ky.component_mul(&y_err);
+        let z_d = yd_dot - j1_times(&v_g) - tj.times(&x2) - ky.component_mul(&y_err);
         let z_err = z - z_d;
         let z_d_dot = yd_ddot - j1_times(&com.a_g) - dj1_times(&v_g) - j2_times(&att.w_b_dot_cmd) - dj2_w - ky.component_mul(&y_err_dot);
         // J3⁻¹ (Assumption 1): LU inverse, its 1-norm condition number; a damped inverse
@@ -301,7 +286,7 @@ impl Controller {
         let w1 = j3inv * z_d;
         // J̇3 w1 = J̇_task Zᵀ w1 + J_task Żᵀ w1 ; Γ33 w1 = Z C Zᵀ w1 + Z M Żᵀ w1
         let (zt_w1, zdt_w1) = (d.zt_times(&w1), d.zdot_t_times(&w1));
-        let dj3_w1 = djt * zt_w1 + jt * zdt_w1;
+        let dj3_w1 = tj.dot_times(&zt_w1) + tj.times(&zdt_w1);
         let gamma33_w1 = d.z_times(&(data.c * zt_w1 + data.m * zdt_w1));
         let u3 = d.lambda33 * (j3inv * z_d_dot - j3inv * dj3_w1) + gamma33_w1 - j3.transpose() * (p.task.kz * z_err);
         // (8) and (22): generalized force Tᵀu' = J_gᵀu'1 + J_bωᵀu'2 + Nᵀu'3

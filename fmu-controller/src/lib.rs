@@ -10,6 +10,7 @@ pub mod law;
 pub mod orientation;
 pub mod reference;
 pub mod robust;
+pub mod task;
 pub mod types;
 pub mod variables;
 

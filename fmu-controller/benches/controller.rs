@@ -1,5 +1,7 @@
 //! One evaluation of the control law (dynamics quantities, decoupling, the three loops,
-//! assembly) at a state of the nominal closed loop, and the same through the FMI layer.
+//! assembly) at a state of the nominal closed loop, its parts, and one co-simulation step of
+//! the FMU through the same generic entry points the C export calls (set the 26 measured
+//! inputs, read the 11 commands, fmi2DoStep).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dynamics::spatial::{Mat3, Vec3};
@@ -37,6 +39,50 @@ fn bench(c: &mut Criterion) {
     let rp = fmu_controller::reference::ReferenceParams::default();
     g.bench_function("reference (27)-(33)", |b| b.iter(|| rp.eval(black_box(3.7))));
     g.finish();
+    bench_fmi(c, &x);
+}
+
+fn bench_fmi(c: &mut Criterion, x: &AerialManipulatorState) {
+    use fmi_export::{api, Context, Instance, Logger};
+    use fmu_controller::ControllerFmu;
+    let ctx = Context { instance_name: "bench".into(), resources: None };
+    let mut inst = Box::new(Instance::<ControllerFmu>::new(Logger::silent("bench"), ctx).unwrap());
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let r = fmu_controller::vrs();
+    let mut vrs = Vec::new();
+    let mut vals = Vec::new();
+    let mut put = |vr: u32, xs: &[f64]| {
+        for (k, v) in xs.iter().enumerate() {
+            vrs.push(vr + k as u32);
+            vals.push(*v);
+        }
+    };
+    put(r.base_position, x.p.as_slice());
+    put(r.base_r, x.r.transpose().as_slice()); // row-major
+    put(r.base_velocity, &x.v.as_slice()[0..3]);
+    put(r.base_omega, &x.v.as_slice()[3..6]);
+    put(r.q, x.q.as_slice());
+    put(r.qd, &x.v.as_slice()[6..13]);
+    let out_vrs: Vec<u32> = (0..1).map(|k| r.thrust + k).chain((0..3).map(|k| r.torque + k)).chain((0..7).map(|k| r.tau + k)).collect();
+    let mut out = vec![0.0; out_vrs.len()];
+    let comp = Box::into_raw(inst) as *mut std::ffi::c_void;
+    let mut t = 0.0;
+    c.bench_function("controller co-simulation step (set inputs, get commands, fmi2DoStep 1 ms)", |b| {
+        b.iter(|| {
+            // SAFETY: `comp` is a live Instance<ControllerFmu>; the slices outlive the calls.
+            unsafe {
+                assert_eq!(api::set_real::<ControllerFmu>(comp, vrs.as_ptr(), vrs.len(), vals.as_ptr()), 0);
+                assert_eq!(api::get_real::<ControllerFmu>(comp, out_vrs.as_ptr(), out_vrs.len(), out.as_mut_ptr()), 0);
+                assert!(api::do_step::<ControllerFmu>(comp, black_box(t), 1e-3, 1) <= 1);
+            }
+            t += 1e-3;
+            black_box(&out);
+        })
+    });
+    // SAFETY: created above, freed once.
+    unsafe { api::free_instance::<ControllerFmu>(comp) };
 }
 
 criterion_group!(benches, bench);

@@ -201,8 +201,14 @@ impl FmuModel for ControllerFmu {
         self.evaluate(v, t0, log)
     }
 
-    fn update_outputs(&mut self, v: &mut Values, t: f64, _initialized: bool, log: &Logger) -> Result<(), String> {
-        self.ensure_built(v, None)?;
+    fn update_outputs(&mut self, v: &mut Values, t: f64, initialized: bool, log: &Logger) -> Result<(), String> {
+        // Before initialization ends, any parameter may change between two reads. After it,
+        // only tunable ones may, and the controller has none (a test asserts it), so the
+        // controller built at fmi2ExitInitializationMode stands: no per-step comparison of
+        // the parameters (robotDescription included).
+        if !initialized || self.ctl.is_none() {
+            self.ensure_built(v, None)?;
+        }
         self.evaluate(v, t, log)
     }
 
@@ -259,3 +265,23 @@ impl FmuModel for ControllerFmu {
 }
 
 fmi_export::export_fmu!(ControllerFmu);
+
+#[cfg(test)]
+mod tests {
+    use fmi_export::model_description::{Causality, Variability};
+
+    /// `update_outputs` keeps the controller built at initialization, which is right only
+    /// while no parameter can change after it.
+    #[test]
+    fn no_parameter_is_tunable() {
+        let d = <super::ControllerFmu as fmi_export::FmuModel>::description();
+        let tunable: Vec<_> = d
+            .table
+            .vars
+            .iter()
+            .filter(|v| v.causality == Causality::Parameter && v.variability == Variability::Tunable)
+            .map(|v| v.name.clone())
+            .collect();
+        assert!(tunable.is_empty(), "tunable parameters {tunable:?}: rebuild the controller when they change");
+    }
+}

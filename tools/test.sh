@@ -7,6 +7,8 @@ cd "$ROOT"
 source tools/setup.sh
 echo "== cargo test (release) =="
 cargo test --workspace --release
+echo "== benchmarks, each run once as a test =="
+cargo test --workspace --release --benches
 if compgen -G "tests/test_*.py" > /dev/null; then
   echo "== pytest =="
   python -m pytest -q tests

@@ -14,7 +14,7 @@ fn bench(c: &mut Criterion) {
     let r = fmu_plant::vrs();
     // free flight without gravity from a tumbling state: bounded (energy is conserved) over
     // the millions of iterations criterion runs, and no small-angle shortcuts
-    inst.set_real(&[r.gravity, r.base0_omega, r.base0_omega + 1, r.base0_omega + 2, r.qd0], &[0.0, 0.3, -0.2, 0.5, 0.4]).unwrap();
+    inst.set_real(&[r.robot.gravity, r.base0_omega, r.base0_omega + 1, r.base0_omega + 2, r.qd0], &[0.0, 0.3, -0.2, 0.5, 0.4]).unwrap();
     inst.exit_initialization_mode().unwrap();
     let _ = PlantFmu::description();
     let comp = Box::into_raw(inst) as *mut std::ffi::c_void;

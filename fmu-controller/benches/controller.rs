@@ -33,8 +33,8 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.bench_function("decouple only (dense, diagnostics)", |b| b.iter(|| fmu_controller::decoupling::decouple(&model, black_box(&data)).unwrap()));
-    g.bench_function("decouple_lite (what the law uses)", |b| {
-        b.iter(|| fmu_controller::decoupling::decouple_lite(&model, black_box(&data)).unwrap())
+    g.bench_function("decouple_closed_form (what the law uses: Schur complements of M)", |b| {
+        b.iter(|| fmu_controller::decoupling::decouple_closed_form(&model, black_box(&data)).unwrap())
     });
     let rp = fmu_controller::reference::ReferenceParams::default();
     g.bench_function("reference (27)-(33)", |b| b.iter(|| rp.eval(black_box(3.7))));

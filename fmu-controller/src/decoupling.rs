@@ -45,7 +45,7 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
     zdot.fixed_view_mut::<7, 3>(0, 0).copy_from(&(-cb.dj_rg.transpose()));
     // the textbook route, eqs (5)–(7): a Cholesky factorization of M, S2 = M⁻¹J_bωᵀΛ22 with
     // Λ22 = (J_bω M⁻¹ J_bωᵀ)⁻¹, Λ33 = Z M Zᵀ (the law uses the closed forms of
-    // [`decouple_lite`], tested equal to these)
+    // [`decouple_closed_form`], tested equal to these)
     let chol = data.m.cholesky()?;
     let mut jbw_t = M13x3::zeros();
     jbw_t.fixed_view_mut::<3, 3>(3, 0).copy_from(&M3::identity());
@@ -126,7 +126,7 @@ impl Decoupling {
 ///
 /// [`decouple`] forms the same quantities with a Cholesky factorization of `M` (tested equal).
 #[derive(Clone, Debug)]
-pub struct DecouplingLite {
+pub struct ClosedFormDecoupling {
     pub m: f64,
     pub lambda22: M3,
     pub lambda33: M7,
@@ -141,7 +141,7 @@ pub struct DecouplingLite {
 
 /// Needs forward_kinematics, crba and center_of_mass on `data`. `None` when `M` is not
 /// positive definite (Λ33 or Λ22 is not).
-pub fn decouple_lite(model: &AerialManipulator, data: &AerialManipulatorData) -> Option<DecouplingLite> {
+pub fn decouple_closed_form(model: &AerialManipulator, data: &AerialManipulatorData) -> Option<ClosedFormDecoupling> {
     let m = model.total_mass;
     let cb = com_body(data);
     let mm = &data.m;
@@ -165,10 +165,10 @@ pub fn decouple_lite(model: &AerialManipulator, data: &AerialManipulatorData) ->
     s2.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-a - j_rg * k));
     s2.fixed_view_mut::<3, 3>(3, 0).copy_from(&M3::identity());
     s2.fixed_view_mut::<7, 3>(6, 0).copy_from(&k);
-    Some(DecouplingLite { m, lambda22, lambda33, lambda33_chol, k, s2, j_rg, dj_rg: cb.dj_rg })
+    Some(ClosedFormDecoupling { m, lambda22, lambda33, lambda33_chol, k, s2, j_rg, dj_rg: cb.dj_rg })
 }
 
-impl DecouplingLite {
+impl ClosedFormDecoupling {
     /// `X Zᵀ` for a 7×13 `X`.
     pub fn times_zt(&self, x: &M7x13) -> M7 {
         x.fixed_view::<7, 7>(0, 6) - x.fixed_view::<7, 3>(0, 0) * self.j_rg

@@ -3,7 +3,7 @@
 
 use crate::attitude::{attitude_control, AttitudeGains, AttitudeOut};
 use crate::com_control::{com_control, ComGains, ComOut};
-use crate::decoupling::{decouple, decouple_lite, Decoupling};
+use crate::decoupling::{decouple, decouple_closed_form, Decoupling};
 use crate::orientation::{orientation_error, OrientationError};
 use crate::reference::{RefSample, ReferenceParams};
 use crate::robust::{RobustParams, RobustState};
@@ -198,7 +198,7 @@ impl Controller {
         self.dynamics_quantities(x);
         let p = &self.params;
         let data = &*self.data;
-        let d = decouple_lite(&self.model, data).ok_or(ControlError::SingularMassMatrix)?;
+        let d = decouple_closed_form(&self.model, data).ok_or(ControlError::SingularMassMatrix)?;
         let m = self.model.total_mass;
         let r = p.reference.eval(t);
         let (r_b, w_b) = (x.r, x.omega_b());

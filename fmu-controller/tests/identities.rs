@@ -115,7 +115,7 @@ fn closed_form_decoupling_equals_the_factorized_one() {
         let x = random_state(&ctl.model, &mut rng);
         let d = ctl.decoupling(&x).unwrap();
         let data = ctl.data();
-        let l = fmu_controller::decoupling::decouple_lite(&ctl.model, data).unwrap();
+        let l = fmu_controller::decoupling::decouple_closed_form(&ctl.model, data).unwrap();
         let u = V7::from_fn(|_, _| rng.u(-10.0, 10.0));
         let w = x.omega_b();
         let mdot = data.c + data.c.transpose();

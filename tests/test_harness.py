@@ -26,7 +26,10 @@ def test_paper_scenarios_meet_their_criteria(fmu_dir, tmp_path, name):
     failed = [c for c in s["checks"] if not c["passed"]]
     assert s["checks"] and not failed, failed
     out = tmp_path / name
-    assert json.loads((out / "summary.json").read_text())["scenario"] == name
+    saved = json.loads((out / "summary.json").read_text())
+    assert saved["scenario"] == name
+    # the limits drawn in Fig. 6 are the controller's limits.* parameters: Table I
+    assert saved["limits"] == {"thrust": [0.0, 980.6], "torque": [200.0] * 3, "tau": [165.0, 165.0, 70.0, 70.0, 70.0, 30.0, 30.0]}
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header == cosim.COLUMNS
     first = dict(zip(header, map(float, (out / "timeseries.csv").read_text().splitlines()[1].split(","))))
@@ -90,6 +93,13 @@ def test_invalid_parameter_reports_the_fmu_message(fmu_dir):
     sc = scenario.load("nominal")
     sc.plant = {"base0.R[1,2]": 0.5}
     with pytest.raises(HarnessError, match="base0.R is not a rotation matrix"):
+        cosim.run(sc, fmu_dir=fmu_dir)
+
+
+def test_out_of_range_parameter_names_the_variable(fmu_dir):
+    sc = scenario.load("nominal")
+    sc.controller = {"kR": -1.0}
+    with pytest.raises(HarnessError, match=r"cannot set 'kR' = -1.0: fmi2SetReal: value -1 for 'kR' is outside \[0, inf\]"):
         cosim.run(sc, fmu_dir=fmu_dir)
 
 

@@ -33,6 +33,8 @@ pub struct AttitudeOut {
     pub u2: V3,
 }
 
+/// (14)–(16); `gamma22_w_b` is the product `Γ22 ω_b` (the law forms it without `Γ22`).
+#[allow(clippy::too_many_arguments)]
 pub fn attitude_control(
     gains: &AttitudeGains,
     lambda_bar_inv: &M3,
@@ -42,7 +44,7 @@ pub fn attitude_control(
     big_omega_d: &V3,
     big_omega_d_dot: &V3,
     lambda22: &M3,
-    gamma22: &M3,
+    gamma22_w_b: &V3,
 ) -> AttitudeOut {
     let e_r = vee(&(r_d.transpose() * r_b - r_b.transpose() * r_d));
     let rbt_rd = r_b.transpose() * r_d;
@@ -50,6 +52,6 @@ pub fn attitude_control(
     let w_d_dot = -hat(w_b) * w_d + rbt_rd * big_omega_d_dot;
     let w_err = w_b - w_d;
     let w_b_dot_cmd = w_d_dot - lambda_bar_inv * (e_r * gains.k_r + w_err * gains.k_w);
-    let u2 = gamma22 * w_b + lambda22 * w_b_dot_cmd;
+    let u2 = gamma22_w_b + lambda22 * w_b_dot_cmd;
     AttitudeOut { e_r, w_err, w_d, w_d_dot, w_b_dot_cmd, u2 }
 }

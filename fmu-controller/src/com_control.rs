@@ -60,6 +60,7 @@ pub struct ComOut {
 }
 
 /// `x_g`, `ẋ_g` (world), `R_b`, `ω_b` (body): the measured state the loop needs.
+#[allow(clippy::too_many_arguments)]
 pub fn com_control(
     gains: &ComGains,
     m: f64,

@@ -21,7 +21,7 @@ pub struct Decoupling {
     pub lambda22: M3,
     pub lambda33: M7,
     pub gamma22: M3,
-    pub gamma23: SMatrix3x7,
+    pub gamma23: M3x7,
     pub gamma33: M7,
     /// `M Zᵀ` (13×7) and the Cholesky factor of `Λ33`: `N = Λ33⁻¹ (M Zᵀ)ᵀ` is applied
     /// through them (see [`Decoupling::rho`], [`Decoupling::n`]).
@@ -31,8 +31,6 @@ pub struct Decoupling {
     pub dj_rg: M3x7,
     pub lambda33_chol: nalgebra::Cholesky<f64, nalgebra::Const<7>>,
 }
-
-pub type SMatrix3x7 = M3x7;
 
 /// Needs forward_kinematics, crba, coriolis and center_of_mass on `data`.
 pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Option<Decoupling> {
@@ -89,7 +87,6 @@ impl Decoupling {
     pub fn rho(&self, v: &V13) -> V7 {
         self.lambda33_chol.solve(&(self.mz.transpose() * v))
     }
-
 
     /// `N = Λ33⁻¹ Z M` (7×13), formed explicitly (tests, diagnostics).
     pub fn n(&self) -> M7x13 {

@@ -163,7 +163,6 @@ impl Controller {
         &self.data
     }
 
-    /// One evaluation of the law at time `t` for the measured state `x`.
     /// Advances the robustification's state over a held sample (call once per step, after
     /// the evaluation whose commands were applied).
     pub fn advance(&mut self, h: f64) {
@@ -191,6 +190,7 @@ impl Controller {
         })
     }
 
+    /// One evaluation of the law at time `t` for the measured state `x`.
     pub fn evaluate(&mut self, t: f64, x: &AerialManipulatorState) -> Result<ControlOutput, ControlError> {
         if !x.is_finite() {
             return Err(ControlError::NonFiniteState);
@@ -204,8 +204,13 @@ impl Controller {
         let (r_b, w_b) = (x.r, x.omega_b());
         // CoM loop and desired attitude
         let com = com_control(&p.com, m, self.model.gravity, &data.com, &data.com_velocity, &r_b, &w_b, &r, p.thrust_floor);
+        // products with C: only with vectors (Γ = Sᵀ(MṠ + CS), control-law.md)
+        let x2 = d.s2 * w_b; // S2 ω_b
+        let c_x2 = data.c * x2;
+        let ct_x2 = data.c.tr_mul(&x2);
+        let gamma22_w = d.s2.tr_mul(&c_x2); // Γ22 ω_b = S2ᵀ C S2 ω_b
         // attitude (16)
-        let att = attitude_control(
+        let mut att = attitude_control(
             &p.attitude,
             &self.lambda_bar_inv,
             &r_b,
@@ -214,15 +219,8 @@ impl Controller {
             &com.big_omega_d,
             &com.big_omega_d_dot,
             &d.lambda22,
-            &M3::zeros(),
+            &gamma22_w,
         );
-        // products with C: only with vectors (Γ = Sᵀ(MṠ + CS), control-law.md)
-        let x2 = d.s2 * w_b; // S2 ω_b
-        let c_x2 = data.c * x2;
-        let ct_x2 = data.c.tr_mul(&x2);
-        let gamma22_w = d.s2.tr_mul(&c_x2); // Γ22 ω_b = S2ᵀ C S2 ω_b
-        let mut att = att;
-        att.u2 += gamma22_w;
         // beyond the paper: cancel the observed base torque in (16)
         let p_b = d.lambda22 * w_b;
         if p.robust.observer_gain > 0.0 {
@@ -303,7 +301,6 @@ impl Controller {
             return Err(ControlError::NonFiniteOutput);
         }
         // beyond the paper: invert the actuator lag on thrust and body torques
-        let mut gen = gen;
         let desired = [gen[2], gen[3], gen[4], gen[5]];
         let cmd = self.robust.invert(&p.robust, p.sample_time, desired);
         gen[2] = cmd[0];
@@ -327,8 +324,9 @@ impl Controller {
         // what the actuators will do over the next sample, for the actuator model and observer
         self.robust.pending_command = [thrust, torque[0], torque[1], torque[2]];
         if p.robust.observer_gain > 0.0 {
-            let applied = self.robust.applied.unwrap_or(self.robust.pending_command);
-            let applied = if p.robust.lag_time_constant > 0.0 { applied } else { self.robust.pending_command };
+            // with the lag model on, the actuator model's estimate; otherwise the command itself
+            let pending = self.robust.pending_command;
+            let applied = if p.robust.lag_time_constant > 0.0 { self.robust.applied.unwrap_or(pending) } else { pending };
             let mut f = V13::zeros();
             f[2] = applied[0];
             f[3] = applied[1];

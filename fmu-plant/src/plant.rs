@@ -86,6 +86,11 @@ pub struct Plant {
     rotor_momentum: Vec3,
 }
 
+/// `−ω_b × h` for the net rotor momentum `h` (body frame).
+fn gyroscopic_torque(omega_b: &Vec3, h: &Vec3) -> Vec3 {
+    -omega_b.cross(h)
+}
+
 fn clamp(x: f64, lo: f64, hi: f64, hit: &mut bool) -> f64 {
     if x < lo {
         *hit = true;
@@ -122,7 +127,7 @@ impl Plant {
 
     /// Gyroscopic torque of the rotors on the base, body frame: `−ω_b × Σ h_i`.
     pub fn gyroscopic_torque(&self, omega_b: &Vec3) -> Vec3 {
-        -omega_b.cross(&self.rotor_momentum)
+        gyroscopic_torque(omega_b, &self.rotor_momentum)
     }
 
     /// `v̇` at stage state `x` for applied (already clamped) inputs.
@@ -136,7 +141,7 @@ impl Plant {
         dynamics::kinematics::forward_kinematics_no_derivatives(model, data, x);
         let mut tau = V13::zeros();
         tau[2] = a.thrust; // body z force
-        let gyro = -x.omega_b().cross(rotor_momentum);
+        let gyro = gyroscopic_torque(&x.omega_b(), rotor_momentum);
         for k in 0..3 {
             tau[3 + k] = a.torque[k] + gyro[k];
         }

@@ -38,15 +38,20 @@ COLUMNS = (["t"] + vec("ee", 3) + vec("ee_ref", 3) + vec("ee_err", 3) + ["ee_ang
 COL = {c: i for i, c in enumerate(COLUMNS)}
 
 
+def span(names, first, n=1):
+    """The slice of `n` consecutive entries of `names` starting at `first`."""
+    i = names.index(first)
+    return slice(i, i + n)
+
+
 class FirstOrderLag:
     """T ẏ = u − y per channel, exact over each step for the held command; the plant gets
     the mean of y over the step (what a zero-order-hold plant input can represent)."""
 
-    def __init__(self, time_constant, dt, n):
+    def __init__(self, time_constant, dt):
         self.a = math.exp(-dt / time_constant)
         self.beta = time_constant / dt * (1.0 - self.a)
         self.y = None
-        self.n = n
 
     def __call__(self, u):
         if self.y is None:
@@ -57,8 +62,9 @@ class FirstOrderLag:
 
 
 class Result:
-    def __init__(self, scenario, data, diverged, reason, wall, time_in_fmus, plant_warnings):
+    def __init__(self, scenario, data, diverged, reason, wall, time_in_fmus, plant_warnings, limits):
         self.scenario = scenario
+        self.limits = limits
         self.data = data
         self.diverged = diverged
         self.reason = reason
@@ -90,11 +96,22 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None) -> Resul
         ctl_in = ctl.reals(STATE)
         ctl_out = ctl.reals(COMMANDS + CTL_EXTRA)
         plant_in = plant.reals(COMMANDS + WRENCH)
+        # the actuator limits the controller saturates to (its limits.* parameters)
+        lim = ctl.reals(["limits.thrustMin", "limits.thrustMax"] + vec("limits.torque", 3) + vec("limits.tau", 7)).get()
+        limits = {"thrust": (float(lim[0]), float(lim[1])), "torque": [float(x) for x in lim[2:5]], "tau": [float(x) for x in lim[5:12]]}
         lag_idx = [COMMANDS.index(c) for c in scenario.lag.channels] if scenario.lag else []
-        lag = FirstOrderLag(scenario.lag.time_constant, scenario.dt, len(lag_idx)) if scenario.lag else None
+        lag = FirstOrderLag(scenario.lag.time_constant, scenario.dt) if scenario.lag else None
         n = int(round(t_end / scenario.dt))
         data = np.full((n + 1, len(COLUMNS)), np.nan)
         ns = len(STATE)
+        # where each logged signal sits in what is read from the plant and the controller
+        s_names, c_names = STATE + PLANT_EXTRA, COMMANDS + CTL_EXTRA
+        s_com, s_ee, s_q = span(s_names, "com.position[1]", 3), span(s_names, "ee.position[1]", 3), span(s_names, "q[1]", 7)
+        c_raw, c_ee_err = span(c_names, "raw.thrust", 11), span(c_names, "err.ee.position[1]", 3)
+        c_ee_ang, c_com_err = c_names.index("err.ee.angle"), span(c_names, "err.com[1]", 3)
+        c_e_r, c_cond = span(c_names, "err.R[1]", 3), c_names.index("J3.cond")
+        c_ee_ref, c_com_ref = span(c_names, "ref.ee.position[1]", 3), span(c_names, "ref.com.position[1]", 3)
+        nc = len(COMMANDS)
         diverged, reason = False, ""
         t0 = time.perf_counter()
         k_done = 0
@@ -106,23 +123,19 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None) -> Resul
                 break
             ctl_in.set(s[:ns])
             c = ctl_out.get()
-            cmd = c[:11].copy()
+            cmd = c[:nc].copy()
             applied = cmd.copy()
             if lag:
                 applied[lag_idx] = lag(cmd[lag_idx])
-            w = np.zeros(12)
+            w = np.zeros(len(WRENCH))
             for d in scenario.wrenches:
                 if d.t_start <= t < d.t_stop:
                     o = 0 if d.target == "base" else 6
                     w[o:o + 3] += d.force
                     w[o + 3:o + 6] += d.moment
-            row = data[k]
-            com, ee = s[ns:ns + 3], s[ns + 3:ns + 6]
-            e = 11
-            raw, ee_err, ee_ang, com_err, e_r, cond = c[e:e + 11], c[e + 11:e + 14], c[e + 14], c[e + 15:e + 18], c[e + 18:e + 21], c[e + 21]
-            ee_ref, com_ref = c[e + 22:e + 25], c[e + 25:e + 28]
-            row[:] = np.concatenate([[t], ee, ee_ref, ee_err, [ee_ang], com, com_ref, com_err, e_r, cmd, applied[:4], raw, [cond],
-                                     s[18:25], w[0:3], w[6:9]])
+            ee_err = c[c_ee_err]
+            data[k] = np.concatenate([[t], s[s_ee], c[c_ee_ref], ee_err, [c[c_ee_ang]], s[s_com], c[c_com_ref], c[c_com_err], c[c_e_r],
+                                      cmd, applied[:4], c[c_raw], [c[c_cond]], s[s_q], w[0:3], w[6:9]])
             k_done = k
             if not np.all(np.isfinite(c)) or np.linalg.norm(ee_err) > 2.0:
                 diverged, reason = True, f"end-effector error {np.linalg.norm(ee_err):.3g} m at t = {t:.3f} s"
@@ -139,7 +152,7 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None) -> Resul
             if progress is not None:
                 progress(k + 1, n)
         wall = time.perf_counter() - t0
-        return Result(scenario, data[:k_done + 1], diverged, reason, wall, plant.time_in_fmu + ctl.time_in_fmu, plant.warnings())
+        return Result(scenario, data[:k_done + 1], diverged, reason, wall, plant.time_in_fmu + ctl.time_in_fmu, plant.warnings(), limits)
     finally:
         plant.close()
         if ctl is not None:

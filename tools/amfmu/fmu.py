@@ -83,16 +83,13 @@ class Fmu:
             raise HarnessError(f"{self.path.name} has no variable '{name}'") from None
 
     def set_start(self, name, value):
-        self.vr(name)
-        v = self.vars[name]
-        if v.type == "Boolean":
-            self.slave.setBoolean([v.valueReference], [bool(value)])
-        elif v.type == "Integer":
-            self.slave.setInteger([v.valueReference], [int(value)])
-        elif v.type == "String":
-            self.slave.setString([v.valueReference], [str(value)])
-        else:
-            self.slave.setReal([v.valueReference], [float(value)])
+        vr = self.vr(name)
+        setter, cast = {"Boolean": (self.slave.setBoolean, bool), "Integer": (self.slave.setInteger, int),
+                        "String": (self.slave.setString, str)}.get(self.vars[name].type, (self.slave.setReal, float))
+        try:
+            setter([vr], [cast(value)])
+        except Exception:
+            raise HarnessError(f"{self.path.name}: cannot set '{name}' = {value!r}: {self.last_error()}") from None
 
     def reals(self, names):
         """A reusable accessor for a list of Real variables."""

@@ -3,8 +3,6 @@ import numpy as np
 
 from .cosim import Result
 
-LIMITS = {"thrust": (0.0, 980.6), "torque": 200.0, "tau": [165, 165, 70, 70, 70, 30, 30]}
-
 
 def window_mask(t, t_end):
     """t in [2, T] outside [4, 6] and [9, 12]."""
@@ -44,6 +42,7 @@ def summary(res: Result) -> dict:
         "com_error_max_m": _max(com_err[after2]),
         "uav_attitude_error_max_rad": _max(e_r[after2]),
         "inputs": inputs,
+        "limits": res.limits,
         "saturated_fraction_after_1s": float(np.mean(saturated[late])) if late.any() else None,
         "saturated_fraction_after_1s_outside_windows": float(np.mean(saturated[late & quiet])) if (late & quiet).any() else None,
         "j3_condition_max": float(np.max(res.col("j3_cond"))),

@@ -6,7 +6,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import LIMITS  # noqa: E402
 
 SHADES = {"base": ("tab:green", "push on the helicopter"), "ee": ("tab:orange", "wrench on the end-effector")}
 
@@ -75,19 +74,20 @@ def figures(res, out_dir):
     axes[0].plot(t, res.col("thrust_cmd"), lw=1, label="command")
     if res.scenario.lag:
         axes[0].plot(t, res.col("thrust_applied"), lw=1, label="applied (lag)")
-    for lim in LIMITS["thrust"]:
+    for lim in res.limits["thrust"]:
         axes[0].axhline(lim, color="r", ls=":", lw=1)
     axes[0].set_ylabel("thrust [N]")
     axes[0].legend(loc="upper right", fontsize=8)
     for k in (1, 2, 3):
         axes[1].plot(t, res.col(f"torque_cmd[{k}]"), lw=1, label=f"mu_{'xyz'[k-1]}")
-    for s in (1, -1):
-        axes[1].axhline(s * LIMITS["torque"], color="r", ls=":", lw=1)
+    for lim in sorted(set(res.limits["torque"])):
+        for s in (1, -1):
+            axes[1].axhline(s * lim, color="r", ls=":", lw=1)
     axes[1].set_ylabel("body torque [N m]")
     axes[1].legend(loc="upper right", fontsize=8, ncol=3)
     for k in range(1, 8):
         axes[2].plot(t, res.col(f"tau_cmd[{k}]"), lw=1, label=f"tau_{k}")
-    for lim in sorted(set(LIMITS["tau"])):
+    for lim in sorted(set(res.limits["tau"])):
         for s in (1, -1):
             axes[2].axhline(s * lim, color="r", ls=":", lw=0.8)
     axes[2].set_ylabel("joint torque [N m]")

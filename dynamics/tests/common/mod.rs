@@ -34,7 +34,7 @@ pub fn random_state<const N: usize, const NV: usize>(model: &Model<N, NV>, rng: 
     let (r, _) = so3_exp_and_v(&rng.vec3(3.0));
     let mut q = SVector::<f64, N>::zeros();
     for (j, b) in model.bodies.iter().enumerate() {
-        let (lo, hi) = if b.lower.is_finite() { (b.lower, b.upper) } else { (-3.14, 3.14) };
+        let (lo, hi) = if b.lower.is_finite() { (b.lower, b.upper) } else { (-std::f64::consts::PI, std::f64::consts::PI) };
         q[j] = rng.uniform(lo, hi);
     }
     let mut v = SVector::<f64, NV>::zeros();

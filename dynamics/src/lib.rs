@@ -39,7 +39,7 @@ pub use gravity::gravity;
 pub use kinematics::forward_kinematics;
 pub use lie::integrate;
 pub use model::{Body, BodyRef, Frame, Inertial, JointKind, Model};
-pub use rk4::rk4_step;
+pub use rk4::{rk4_step, rk4_step_timed};
 pub use rnea::{nonlinear_effects, rnea};
 pub use state::State;
 pub use urdf::ModelError;

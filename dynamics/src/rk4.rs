@@ -30,6 +30,16 @@ pub fn rk4_step<const N: usize, const NV: usize, E>(
     h: f64,
     mut f: impl FnMut(&State<N, NV>) -> Result<SVector<f64, NV>, E>,
 ) -> Result<State<N, NV>, E> {
+    rk4_step_timed(x, h, |_, s| f(s))
+}
+
+/// One RK4 step of `(x, v)` with a time-varying `v̇ = f(τ, x)`, `τ ∈ {0, h/2, h/2, h}` the
+/// stage's offset from the start of the step (for inputs that are not held, e.g. a lag).
+pub fn rk4_step_timed<const N: usize, const NV: usize, E>(
+    x: &State<N, NV>,
+    h: f64,
+    mut f: impl FnMut(f64, &State<N, NV>) -> Result<SVector<f64, NV>, E>,
+) -> Result<State<N, NV>, E> {
     // stage i: tangent increment Θ_i (generalized, base part in se(3)), velocity v_i
     let stage = |theta: &SVector<f64, NV>, v: SVector<f64, NV>| {
         let mut s = integrate(x, theta, 1.0);
@@ -37,19 +47,19 @@ pub fn rk4_step<const N: usize, const NV: usize, E>(
         s
     };
     let v0 = x.v;
-    let a1 = f(x)?;
+    let a1 = f(0.0, x)?;
     let k1 = v0; // Θ = 0: dexp⁻¹ is the identity
     let th2 = k1 * (0.5 * h);
     let v2 = v0 + a1 * (0.5 * h);
-    let a2 = f(&stage(&th2, v2))?;
+    let a2 = f(0.5 * h, &stage(&th2, v2))?;
     let k2 = dexp_inv(&base_twist(&th2), &v2);
     let th3 = k2 * (0.5 * h);
     let v3 = v0 + a2 * (0.5 * h);
-    let a3 = f(&stage(&th3, v3))?;
+    let a3 = f(0.5 * h, &stage(&th3, v3))?;
     let k3 = dexp_inv(&base_twist(&th3), &v3);
     let th4 = k3 * h;
     let v4 = v0 + a3 * h;
-    let a4 = f(&stage(&th4, v4))?;
+    let a4 = f(h, &stage(&th4, v4))?;
     let k4 = dexp_inv(&base_twist(&th4), &v4);
     let theta = (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
     let mut out = integrate(x, &theta, 1.0);

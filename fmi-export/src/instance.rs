@@ -36,7 +36,7 @@ impl Phase {
 pub(crate) const INSTANCE_MAGIC: u64 = 0x464d_4932_4353_494e; // "FMI2CSIN"
 pub(crate) const STATE_MAGIC: &[u8; 8] = b"AMFMUST\0";
 /// Version of the serialized FMU state layout.
-pub const STATE_VERSION: u32 = 1;
+pub const STATE_VERSION: u32 = 2;
 
 pub struct Instance<M: FmuModel> {
     pub(crate) magic: u64,
@@ -49,6 +49,10 @@ pub struct Instance<M: FmuModel> {
     pub values: Values,
     /// Inputs or parameters changed since the outputs were computed.
     pub dirty: bool,
+    /// The communication point at which an input was last set (the time stamp of the
+    /// inputs: FMI 2.0 §4.2.4 lets a conforming master read the outputs only after a
+    /// `fmi2DoStep`, i.e. at a later point than the inputs belong to).
+    pub inputs_time: f64,
     ctx: Context,
     pub(crate) string_out: Vec<CString>,
 }
@@ -77,6 +81,7 @@ impl<M: FmuModel> Instance<M> {
             model,
             values: Values::from_table(&M::description().table),
             dirty: true,
+            inputs_time: 0.0,
             ctx,
             string_out: Vec::new(),
         })
@@ -118,7 +123,7 @@ impl<M: FmuModel> Instance<M> {
         if self.dirty && matches!(self.phase, Phase::InitializationMode | Phase::StepComplete) {
             let init = self.phase.initialized();
             self.model
-                .update_outputs(&mut self.values, self.time, init, &self.log)
+                .update_outputs(&mut self.values, self.time, self.inputs_time, init, &self.log)
                 .map_err(|e| format!("{func}: {e}"))?;
             self.dirty = false;
         }
@@ -138,6 +143,19 @@ impl<M: FmuModel> Instance<M> {
             return Err(format!("{func}: variable '{}' cannot be set: {what}", v.name));
         }
         Ok(v)
+    }
+
+    /// After a successful set: the outputs are stale, and the inputs (if any was set) now
+    /// belong to the current communication point.
+    fn mark_set(&mut self, vrs: &[Vr]) {
+        if vrs.is_empty() {
+            return;
+        }
+        self.dirty = true;
+        let table = &M::description().table;
+        if vrs.iter().any(|vr| table.get(*vr).is_some_and(|v| v.causality == Causality::Input)) {
+            self.inputs_time = self.time;
+        }
     }
 
     pub fn get_real(&mut self, vrs: &[Vr], out: &mut [f64]) -> R {
@@ -215,7 +233,7 @@ impl<M: FmuModel> Instance<M> {
         for (vr, x) in vrs.iter().zip(vals) {
             self.values.real[*vr as usize] = *x;
         }
-        self.dirty |= !vrs.is_empty();
+        self.mark_set(vrs);
         Ok(self.status())
     }
 
@@ -232,7 +250,7 @@ impl<M: FmuModel> Instance<M> {
         for (vr, x) in vrs.iter().zip(vals) {
             self.values.integer[*vr as usize] = *x;
         }
-        self.dirty |= !vrs.is_empty();
+        self.mark_set(vrs);
         Ok(self.status())
     }
 
@@ -245,7 +263,7 @@ impl<M: FmuModel> Instance<M> {
         for (vr, x) in vrs.iter().zip(vals) {
             self.values.boolean[*vr as usize] = *x;
         }
-        self.dirty |= !vrs.is_empty();
+        self.mark_set(vrs);
         Ok(self.status())
     }
 
@@ -258,7 +276,7 @@ impl<M: FmuModel> Instance<M> {
         for (vr, x) in vrs.iter().zip(vals) {
             self.values.string[*vr as usize] = x.clone();
         }
-        self.dirty |= !vrs.is_empty();
+        self.mark_set(vrs);
         Ok(self.status())
     }
 
@@ -280,6 +298,7 @@ impl<M: FmuModel> Instance<M> {
         }
         self.start_time = start;
         self.time = start;
+        self.inputs_time = start;
         self.stop_time = stop;
         Ok(self.status())
     }
@@ -348,6 +367,7 @@ impl<M: FmuModel> Instance<M> {
         self.phase = Phase::Instantiated;
         self.time = 0.0;
         self.start_time = 0.0;
+        self.inputs_time = 0.0;
         self.stop_time = None;
         self.dirty = true;
         Ok(self.status())
@@ -390,6 +410,7 @@ impl<M: FmuModel> Instance<M> {
         p.u8(self.stop_time.is_some() as u8);
         p.f64(self.stop_time.unwrap_or(0.0));
         p.u8(self.dirty as u8);
+        p.f64(self.inputs_time);
         self.values.save(&mut p);
         let mut m = Writer::default();
         self.model.save(&mut m);
@@ -440,6 +461,7 @@ impl<M: FmuModel> Instance<M> {
         let has_stop = r.u8().map_err(f)? != 0;
         let stop = r.f64().map_err(f)?;
         let dirty = r.u8().map_err(f)? != 0;
+        let inputs_time = r.f64().map_err(f)?;
         let mut values = self.values.clone();
         values.load(&mut r).map_err(f)?;
         let mbytes = r.bytes().map_err(f)?;
@@ -453,6 +475,7 @@ impl<M: FmuModel> Instance<M> {
         self.start_time = start;
         self.stop_time = has_stop.then_some(stop);
         self.dirty = dirty;
+        self.inputs_time = inputs_time;
         Ok(self.status())
     }
 

@@ -73,6 +73,14 @@ impl Logger {
         self.emit(WARNING, "logStatusWarning", msg);
     }
 
+    /// A warning that is logged (status `fmi2Warning` on the logger callback, category
+    /// `logStatusWarning`) but does not change the status the current call returns: for
+    /// conditions the importer should see in its log but that must not stop a master that
+    /// aborts on any non-OK status.
+    pub fn warning_logged(&self, msg: &str) {
+        self.emit(WARNING, "logStatusWarning", msg);
+    }
+
     pub(crate) fn error(&self, msg: &str) {
         self.emit(ERROR, "logStatusError", msg);
     }

@@ -34,8 +34,11 @@ pub trait FmuModel: Sized + Send + 'static {
     fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String>;
 
     /// Outputs from the current state and inputs (direct feedthrough), called lazily before
-    /// a get when inputs or parameters changed. `initialized` is false in initialization mode.
-    fn update_outputs(&mut self, v: &mut Values, t: f64, initialized: bool, log: &Logger) -> Result<(), String>;
+    /// a get when inputs or parameters changed (or, for lazy models, after a step).
+    /// `t` is the current communication point, `inputs_time` the point at which an input
+    /// was last set (`< t` when a master reads after stepping, as FMI 2.0 §4.2.4 makes
+    /// conforming masters do). `initialized` is false in initialization mode.
+    fn update_outputs(&mut self, v: &mut Values, t: f64, inputs_time: f64, initialized: bool, log: &Logger) -> Result<(), String>;
 
     /// fmi2DoStep: advance from `t` to `t + h` with the inputs held; write the outputs.
     fn do_step(&mut self, v: &mut Values, t: f64, h: f64, log: &Logger) -> Result<(), String>;

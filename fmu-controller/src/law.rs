@@ -5,6 +5,7 @@ use crate::attitude::{attitude_control, AttitudeGains, AttitudeOut};
 use crate::com_control::{com_control, ComGains, ComOut};
 use crate::decoupling::{decouple, decouple_closed_form, Decoupling};
 use crate::orientation::{orientation_error, OrientationError};
+use crate::predict::{predict, Actuation, PredictError};
 use crate::reference::{RefSample, ReferenceParams};
 use crate::robust::{RobustParams, RobustState};
 use crate::task::{TaskJacobian, Q3};
@@ -43,6 +44,10 @@ pub struct ControllerParams {
     pub robust: RobustParams,
     /// The sample time the lag inversion assumes, s.
     pub sample_time: f64,
+    /// Predict the state to the current time when the inputs are older (Jacobi masters).
+    pub predict: bool,
+    /// Largest RK4 substep of that prediction, s (the plant's `integrator.maxStep`).
+    pub predict_max_step: f64,
 }
 
 impl Default for ControllerParams {
@@ -58,6 +63,8 @@ impl Default for ControllerParams {
             thrust_floor: 1.0,
             robust: RobustParams::default(),
             sample_time: 1e-3,
+            predict: true,
+            predict_max_step: 1e-3,
         }
     }
 }
@@ -168,6 +175,34 @@ impl Controller {
     pub fn advance(&mut self, h: f64) {
         let p = self.params.robust;
         self.robust.advance(&p, h);
+    }
+
+    /// The state `dt` after `x0` under the commands issued for that interval (thrust, body
+    /// torques, joint torques as output), through the actuators' limits, the controller's
+    /// actuator model and the observer's base-torque estimate when those are on
+    /// ([`crate::predict`]). The robustification's state must be the one at `x0`'s time.
+    pub fn predict(
+        &mut self,
+        x0: &AerialManipulatorState,
+        dt: f64,
+        thrust: f64,
+        torque: &V3,
+        tau: &V7,
+    ) -> Result<AerialManipulatorState, PredictError> {
+        let (p, rs) = (&self.params, &self.robust);
+        let l = &p.limits;
+        let u = Actuation {
+            // (max then min: never panics, whatever the limits)
+            thrust: thrust.max(l.thrust_min).min(l.thrust_max),
+            torque: V3::from_fn(|k, _| torque[k].max(-l.torque[k]).min(l.torque[k])),
+            tau: V7::from_fn(|k, _| tau[k].max(-l.tau[k]).min(l.tau[k])),
+            lag: match rs.applied {
+                Some(a) if p.robust.lag_time_constant > 0.0 => Some((p.robust.lag_time_constant, a)),
+                _ => None,
+            },
+            base_torque: if p.robust.observer_gain > 0.0 { rs.estimate } else { V3::zeros() },
+        };
+        predict(&self.model, &mut self.data, x0, dt, p.predict_max_step, &u)
     }
 
     /// `J = J_task S`, `J̇ = J̇_task S + J_task Ṡ`, `Λ33`, `Γ33` at `x`, as matrices.

@@ -8,6 +8,7 @@ pub mod com_control;
 pub mod decoupling;
 pub mod law;
 pub mod orientation;
+pub mod predict;
 pub mod reference;
 pub mod robust;
 pub mod task;
@@ -36,7 +37,8 @@ fn statics() -> &'static (Description, Vrs) {
             "AerialManipulatorController",
             "Task-space tracking control for underactuated aerial manipulators (Garofalo, Beck, Ott): \
              inertial decoupling, CoM control, geometric attitude control, end-effector pose + q3 task control, \
-             eqs (3)-(22), with the reference (27)-(33). Outputs follow the inputs at the same time (direct feedthrough).",
+             eqs (3)-(22), with the reference (27)-(33). Outputs follow the inputs (direct feedthrough); read one step later \
+             (Jacobi masters), they are the law for the state predicted to the current time (sampling.predict).",
             20.0,
             1e-3,
         );
@@ -83,6 +85,8 @@ pub fn params(v: &Values) -> Result<ControllerParams, String> {
     p.robust.lag_time_constant = v.real[r.robust_lag as usize];
     p.robust.observer_gain = v.real[r.robust_observer as usize];
     p.sample_time = v.real[r.robust_sample_time as usize];
+    p.predict = v.boolean[r.predict as usize];
+    p.predict_max_step = v.real[r.predict_max_step as usize];
     p.cond_max = v.real[r.cond_max as usize];
     p.thrust_floor = v.real[r.thrust_floor as usize];
     Ok(p)
@@ -139,7 +143,9 @@ pub fn write_outputs(v: &mut Values, o: &ControlOutput, estimate: &V3) {
     v.real[r.ref_yaw as usize] = o.reference.yaw;
 }
 
-/// The FMU: the law, evaluated whenever the outputs are read after an input changed.
+/// The FMU: the law, evaluated whenever the outputs are read after an input changed or
+/// the time advanced, for the state of the time the inputs were set, or predicted from it
+/// to the current time (`sampling.predict`).
 pub struct ControllerFmu {
     resources: Option<PathBuf>,
     ctl: Option<Controller>,
@@ -148,26 +154,124 @@ pub struct ControllerFmu {
     singular: bool,
     zero_thrust: bool,
     saturated: bool,
+    /// The time the robustification's state (actuator model, observer) refers to.
+    robust_time: Option<f64>,
+    /// The last predicted state and its time: the base of the next prediction while no
+    /// newer inputs arrive (the command changed at that point).
+    predicted: Option<(f64, AerialManipulatorState)>,
+    /// Start-up: whether a valid state has arrived, steps since initialization, the start
+    /// time, and whether the start state is standing in for the inputs.
+    valid_seen: bool,
+    steps: u64,
+    start_time: f64,
+    holding: bool,
+}
+
+/// The state the law is evaluated for: where it comes from and its time.
+struct Base {
+    time: f64,
+    x: AerialManipulatorState,
 }
 
 impl ControllerFmu {
-    fn evaluate(&mut self, v: &mut Values, t: f64, log: &Logger) -> Result<(), String> {
-        let x = state(v)?;
+    /// The start state: the inputs' start values.
+    fn start_state() -> AerialManipulatorState {
+        state(&Values::from_table(&Self::description().table)).expect("the inputs' start values are a valid state")
+    }
+
+    /// The most recent known state: the prediction made at a later point than the inputs
+    /// were set, else the inputs; during start-up, the start state for inputs that are not
+    /// a valid state (bounded by `startup.holdSteps`).
+    fn base(&mut self, v: &Values, inputs_time: f64, log: &Logger) -> Result<Base, String> {
+        let measured = state(v);
+        if measured.is_ok() {
+            self.valid_seen = true;
+        }
+        if let Some((tp, xp)) = self.predicted {
+            if tp > inputs_time && (self.valid_seen || self.holding) {
+                return Ok(Base { time: tp, x: xp });
+            }
+        }
+        match measured {
+            Ok(x) => {
+                if self.holding {
+                    log.info(&format!("t = {inputs_time:.3} s: a valid state arrived; the start state no longer stands in"));
+                }
+                self.holding = false;
+                Ok(Base { time: inputs_time, x })
+            }
+            Err(e) => {
+                let hold = v.integer[vrs().hold_steps as usize].max(0) as u64;
+                if self.valid_seen || self.steps > hold {
+                    return Err(if self.valid_seen {
+                        e
+                    } else {
+                        format!("{e}; no valid state arrived within startup.holdSteps = {hold} steps")
+                    });
+                }
+                if !self.holding {
+                    log.warning(&format!(
+                        "{e} before the first exchange: the start state (the inputs' start values) stands in \
+                         for at most startup.holdSteps = {hold} steps (flag.startupHold)"
+                    ));
+                }
+                self.holding = true;
+                Ok(Base { time: self.start_time, x: Self::start_state() })
+            }
+        }
+    }
+
+    /// Brings the robustification's state (actuator model, observer) to time `t` under the
+    /// command held since its time.
+    fn advance_robust(&mut self, t: f64) {
         let ctl = self.ctl.as_mut().expect("controller built at initialization");
-        let o = ctl.evaluate(t, &x).map_err(|e| format!("at t = {t} s: {e}"))?;
+        match self.robust_time {
+            Some(tr) if t > tr => {
+                ctl.advance(t - tr);
+                self.robust_time = Some(t);
+            }
+            Some(_) => {}
+            None => self.robust_time = Some(t),
+        }
+    }
+
+    /// Evaluates the law for the base state, predicted to `t` when asked for.
+    fn evaluate(&mut self, v: &mut Values, t: f64, inputs_time: f64, log: &Logger) -> Result<(), String> {
+        let base = self.base(v, inputs_time, log)?;
+        let ctl = self.ctl.as_ref().expect("controller built at initialization");
+        let (t_law, x) = if ctl.params.predict && t > base.time {
+            self.advance_robust(base.time);
+            let r = vrs();
+            let (thrust, torque, tau) = (v.real[r.thrust as usize], v3(v, r.torque), V7::from_column_slice(v.reals(r.tau, 7)));
+            let ctl = self.ctl.as_mut().expect("controller built at initialization");
+            let x = ctl
+                .predict(&base.x, t - base.time, thrust, &torque, &tau)
+                .map_err(|e| format!("at t = {t} s (sampling.predict, from the state of t = {} s): {e}", base.time))?;
+            self.predicted = Some((t, x));
+            (t, x)
+        } else {
+            (base.time, base.x)
+        };
+        self.advance_robust(t_law);
+        let ctl = self.ctl.as_mut().expect("controller built at initialization");
+        let o = ctl.evaluate(t_law, &x).map_err(|e| format!("at t = {t_law} s: {e}"))?;
         if o.singular && !self.singular {
-            log.warning(&format!("t = {t:.3} s: cond(J3) = {:.3e} exceeds guard.condMax; using a damped inverse", o.cond_j3));
+            log.warning(&format!("t = {t_law:.3} s: cond(J3) = {:.3e} exceeds guard.condMax; using a damped inverse", o.cond_j3));
         }
         if (o.thrust_guard || o.heading_guard) && !self.zero_thrust {
-            log.warning(&format!("t = {t:.3} s: |f_d| below guard.thrustFloor or heading parallel to thrust; b3d/b2d held"));
+            log.warning(&format!("t = {t_law:.3} s: |f_d| below guard.thrustFloor or heading parallel to thrust; b3d/b2d held"));
         }
         if o.saturated && !self.saturated {
-            log.info(&format!("t = {t:.3} s: commands saturated to the actuator limits"));
+            log.info(&format!("t = {t_law:.3} s: commands saturated to the actuator limits"));
         }
         self.singular = o.singular;
         self.zero_thrust = o.thrust_guard || o.heading_guard;
         self.saturated = o.saturated;
         write_outputs(v, &o, &ctl.robust.estimate);
+        let r = vrs();
+        v.real[r.law_time as usize] = t_law;
+        v.real[r.horizon as usize] = t_law - base.time;
+        v.boolean[r.flag_startup_hold as usize] = self.holding;
         Ok(())
     }
 
@@ -183,6 +287,19 @@ impl ControllerFmu {
         }
         Ok(())
     }
+
+    /// A fresh start (initialization mode, or its end).
+    fn restart(&mut self, t0: f64) {
+        self.robust_time = None;
+        self.predicted = None;
+        self.valid_seen = false;
+        self.steps = 0;
+        self.start_time = t0;
+        self.holding = false;
+        if let Some(c) = self.ctl.as_mut() {
+            c.robust = robust::RobustState::default();
+        }
+    }
 }
 
 impl FmuModel for ControllerFmu {
@@ -193,32 +310,45 @@ impl FmuModel for ControllerFmu {
     }
 
     fn new(ctx: &Context) -> Result<Self, String> {
-        Ok(ControllerFmu { resources: ctx.resources.clone(), ctl: None, built_from: None, singular: false, zero_thrust: false, saturated: false })
+        Ok(ControllerFmu {
+            resources: ctx.resources.clone(),
+            ctl: None,
+            built_from: None,
+            singular: false,
+            zero_thrust: false,
+            saturated: false,
+            robust_time: None,
+            predicted: None,
+            valid_seen: false,
+            steps: 0,
+            start_time: 0.0,
+            holding: false,
+        })
     }
 
     fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String> {
         self.ensure_built(v, Some(log))?;
-        self.evaluate(v, t0, log)
+        self.restart(t0);
+        self.evaluate(v, t0, t0, log)
     }
 
-    fn update_outputs(&mut self, v: &mut Values, t: f64, initialized: bool, log: &Logger) -> Result<(), String> {
+    fn update_outputs(&mut self, v: &mut Values, t: f64, inputs_time: f64, initialized: bool, log: &Logger) -> Result<(), String> {
         // Before initialization ends, any parameter may change between two reads. After it,
         // only tunable ones may, and the controller has none (a test asserts it), so the
         // controller built at fmi2ExitInitializationMode stands: no per-step comparison of
         // the parameters (robotDescription included).
         if !initialized || self.ctl.is_none() {
             self.ensure_built(v, None)?;
+            self.restart(t);
         }
-        self.evaluate(v, t, log)
+        self.evaluate(v, t, inputs_time, log)
     }
 
-    fn do_step(&mut self, _v: &mut Values, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
-        // The paper's law is static in the measured state and time: the outputs at t + h are
-        // computed when read, from the inputs set for t + h. Only the (optional)
-        // robustification carries state: its actuator model and observer advance here.
-        if let Some(c) = self.ctl.as_mut() {
-            c.advance(h);
-        }
+    fn do_step(&mut self, _v: &mut Values, _t: f64, _h: f64, _log: &Logger) -> Result<(), String> {
+        // The law is static in the measured state and time: the outputs at t + h are
+        // computed when read, for the inputs' state and time or predicted from them to
+        // t + h. The robustification's state advances then, too, over the held command.
+        self.steps += 1;
         Ok(())
     }
 
@@ -235,6 +365,19 @@ impl FmuModel for ControllerFmu {
         w.f64s(s.pending_rate.as_slice());
         w.f64s(&s.pending_command);
         w.f64s(s.estimate.as_slice());
+        w.u8(self.robust_time.is_some() as u8);
+        w.f64(self.robust_time.unwrap_or(0.0));
+        let (tp, xp) = self.predicted.unwrap_or((0.0, AerialManipulatorState::zero()));
+        w.u8(self.predicted.is_some() as u8);
+        w.f64(tp);
+        w.f64s(xp.p.as_slice());
+        w.f64s(xp.r.as_slice());
+        w.f64s(xp.q.as_slice());
+        w.f64s(xp.v.as_slice());
+        w.u8(self.valid_seen as u8);
+        w.f64(self.steps as f64);
+        w.f64(self.start_time);
+        w.u8(self.holding as u8);
     }
 
     fn load(&mut self, v: &Values, r: &mut Reader, initialized: bool) -> Result<(), String> {
@@ -254,6 +397,21 @@ impl FmuModel for ControllerFmu {
         r.f64s(s.pending_rate.as_mut_slice())?;
         r.f64s(&mut s.pending_command)?;
         r.f64s(s.estimate.as_mut_slice())?;
+        let has_rt = r.u8()? != 0;
+        let rt = r.f64()?;
+        self.robust_time = has_rt.then_some(rt);
+        let has_pred = r.u8()? != 0;
+        let tp = r.f64()?;
+        let mut xp = AerialManipulatorState::zero();
+        r.f64s(xp.p.as_mut_slice())?;
+        r.f64s(xp.r.as_mut_slice())?;
+        r.f64s(xp.q.as_mut_slice())?;
+        r.f64s(xp.v.as_mut_slice())?;
+        self.predicted = has_pred.then_some((tp, xp));
+        self.valid_seen = r.u8()? != 0;
+        self.steps = r.f64()? as u64;
+        self.start_time = r.f64()?;
+        self.holding = r.u8()? != 0;
         if initialized {
             self.ensure_built(v, None)?;
             if let Some(c) = self.ctl.as_mut() {

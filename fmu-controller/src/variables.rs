@@ -43,6 +43,9 @@ pub struct Vrs {
     pub robust_lag: Vr,
     pub robust_observer: Vr,
     pub robust_sample_time: Vr,
+    pub predict: Vr,
+    pub predict_max_step: Vr,
+    pub hold_steps: Vr,
     // outputs
     pub thrust: Vr,
     pub torque: Vr,
@@ -67,6 +70,9 @@ pub struct Vrs {
     pub ref_com_position: Vr,
     pub ref_yaw: Vr,
     pub robust_torque_estimate: Vr,
+    pub law_time: Vr,
+    pub horizon: Vr,
+    pub flag_startup_hold: Vr,
 }
 
 const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -125,6 +131,27 @@ pub fn table() -> (Table, Vrs) {
     let robust_sample_time = t.add(
         par("robust.sampleTime", "s", "Communication step the lag inversion assumes").min(1e-9).start(d.sample_time),
     );
+    let predict = t.add(Var::boolean("sampling.predict").parameter().start_bool(d.predict).describe(
+        "When the outputs are read at a later communication point than the inputs were set (masters that exchange after \
+         every FMU stepped: Jacobi), predict the state to the current time with the controller's model under the commands \
+         it issued, and evaluate the law there. false: the outputs are the law at the inputs' time (FMI 2.0-conforming \
+         Gauss-Seidel with the controller first). Inputs set at the current point are used as they are.",
+    ));
+    let predict_max_step = t.add(
+        par("sampling.maxStep", "s", "Largest RK4 substep of the prediction (as the plant's integrator.maxStep)").min(1e-9).start(d.predict_max_step),
+    );
+    let hold_steps = t.add(
+        Var::integer("startup.holdSteps")
+            .parameter()
+            .min(0.0)
+            .max(1e6)
+            .start_int(1)
+            .describe(
+                "Until the first valid state arrives, and for at most this many steps, inputs that are not a valid state \
+                 (e.g. all zeros from a master that zero-initialises its connections) are replaced by the inputs' start values \
+                 (the start state), with flag.startupHold and a warning; 0: such inputs are an error at once",
+            ),
+    );
 
     let out = |n: &str, u: &str, desc: &str| Var::real(n).output().unit(u).describe(desc).depends_on(&inputs);
     let thrust = t.add(out("thrust", "N", "Thrust command (saturated)"));
@@ -153,6 +180,9 @@ pub fn table() -> (Table, Vrs) {
     let ref_yaw = t.add(rout("ref.yaw", "rad", "Heading reference phi4, eq (32)"));
     let robust_torque_estimate =
         t.add_vector(out("robust.torqueEstimate", "N.m", "Observer estimate of the unmodelled base torque, body frame"), &[0.0; 3]);
+    let law_time = t.add(out("sampling.lawTime", "s", "Time of the state and reference the outputs were evaluated for"));
+    let horizon = t.add(out("sampling.predictionHorizon", "s", "How far the measured state was predicted (0: used as it is)"));
+    let flag_startup_hold = t.add(flag("flag.startupHold", "The inputs are not yet a valid state: the start state stands in (startup.holdSteps)"));
     let vrs = Vrs {
         base_position,
         base_r,
@@ -208,6 +238,12 @@ pub fn table() -> (Table, Vrs) {
         robust_observer,
         robust_sample_time,
         robust_torque_estimate,
+        predict,
+        predict_max_step,
+        hold_steps,
+        law_time,
+        horizon,
+        flag_startup_hold,
     };
     (t, vrs)
 }

@@ -1,13 +1,12 @@
 //! The FMUs' hot paths allocate nothing: a closed co-simulation loop of the controller and
 //! the plant through the generic FMI entry points (fmi2SetReal, fmi2GetReal, fmi2DoStep,
-//! as the C export calls them), counted by a global allocator on this thread.
+//! as the C export calls them), counted by a global allocator on this thread, for each way
+//! a master orders its calls (the Jacobi loop runs the controller's prediction).
 
-use fmi_export::{api, Context, FmuModel, Instance, Logger};
-use fmu_controller::ControllerFmu;
-use fmu_plant::PlantFmu;
+mod common;
+use common::{Loop, Master};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::ffi::c_void;
 
 struct Counting;
 
@@ -38,62 +37,26 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static A: Counting = Counting;
 
-fn instance<M: FmuModel>() -> *mut c_void {
-    let ctx = Context { instance_name: "alloc".into(), resources: None };
-    let mut inst = Box::new(Instance::<M>::new(Logger::silent("alloc"), ctx).unwrap());
-    inst.setup_experiment(None, 0.0, None).unwrap();
-    inst.enter_initialization_mode().unwrap();
-    inst.exit_initialization_mode().unwrap();
-    Box::into_raw(inst) as *mut c_void
-}
-
-fn range(vr: u32, n: u32) -> impl Iterator<Item = u32> {
-    vr..vr + n
+/// Heap allocations in 499 steps of the closed loop under `master` (after a first step).
+fn allocations(master: Master, predict: bool) -> usize {
+    let mut l = Loop::new(master, predict, 1e-3);
+    l.step(0);
+    COUNT.with(|n| n.set(0));
+    COUNTING.with(|c| c.set(true));
+    for k in 1..500 {
+        l.step(k);
+    }
+    COUNTING.with(|c| c.set(false));
+    // the loop really closed: the plant hovers near its start under the controller
+    assert!(l.cmd[0] > 400.0 && l.cmd[0] < 700.0, "thrust {}", l.cmd[0]);
+    COUNT.with(|n| n.get())
 }
 
 #[test]
 fn a_co_simulation_step_allocates_nothing() {
-    let (pc, cc) = (instance::<PlantFmu>(), instance::<ControllerFmu>());
-    let (p, c) = (fmu_plant::vrs(), fmu_controller::vrs());
-    // plant state outputs -> controller inputs, controller commands -> plant inputs
-    let p_out: Vec<u32> = [(p.base_position, 3), (p.base_r, 9), (p.base_velocity, 3), (p.base_omega, 3), (p.q, 7), (p.qd, 7)]
-        .iter()
-        .flat_map(|&(vr, n)| range(vr, n))
-        .collect();
-    let c_in: Vec<u32> = [(c.base_position, 3), (c.base_r, 9), (c.base_velocity, 3), (c.base_omega, 3), (c.q, 7), (c.qd, 7)]
-        .iter()
-        .flat_map(|&(vr, n)| range(vr, n))
-        .collect();
-    let c_out: Vec<u32> = [(c.thrust, 1), (c.torque, 3), (c.tau, 7)].iter().flat_map(|&(vr, n)| range(vr, n)).collect();
-    let p_in: Vec<u32> = [(p.thrust, 1), (p.torque, 3), (p.tau, 7)].iter().flat_map(|&(vr, n)| range(vr, n)).collect();
-    let mut state = vec![0.0; p_out.len()];
-    let mut cmd = vec![0.0; c_out.len()];
-    let h = 1e-3;
-    let mut step = |k: usize| {
-        let t = k as f64 * h;
-        // SAFETY: live instances of the right types; the slices outlive the calls.
-        unsafe {
-            assert_eq!(api::get_real::<PlantFmu>(pc, p_out.as_ptr(), p_out.len(), state.as_mut_ptr()), 0);
-            assert_eq!(api::set_real::<ControllerFmu>(cc, c_in.as_ptr(), c_in.len(), state.as_ptr()), 0);
-            assert_eq!(api::get_real::<ControllerFmu>(cc, c_out.as_ptr(), c_out.len(), cmd.as_mut_ptr()), 0);
-            assert_eq!(api::set_real::<PlantFmu>(pc, p_in.as_ptr(), p_in.len(), cmd.as_ptr()), 0);
-            assert_eq!(api::do_step::<ControllerFmu>(cc, t, h, 1), 0);
-            assert_eq!(api::do_step::<PlantFmu>(pc, t, h, 1), 0);
-        }
-    };
-    step(0);
-    COUNTING.with(|c| c.set(true));
-    for k in 1..500 {
-        step(k);
+    // one test, so that no other test's allocations run between the counts
+    for (master, predict) in [(Master::Feedthrough, true), (Master::GaussSeidel, false), (Master::Jacobi, true)] {
+        let n = allocations(master, predict);
+        assert_eq!(n, 0, "{n} heap allocations in 499 co-simulation steps ({master:?}, sampling.predict = {predict})");
     }
-    COUNTING.with(|c| c.set(false));
-    let n = COUNT.with(|n| n.get());
-    // the loop really closed: the plant hovers near its start under the controller
-    assert!(cmd[0] > 400.0 && cmd[0] < 700.0, "thrust {}", cmd[0]);
-    // SAFETY: created above, freed once each.
-    unsafe {
-        api::free_instance::<PlantFmu>(pc);
-        api::free_instance::<ControllerFmu>(cc);
-    }
-    assert_eq!(n, 0, "{n} heap allocations in 499 co-simulation steps");
 }

@@ -107,6 +107,8 @@ pub struct PlantFmu {
     /// Joints currently outside their limits (a warning is logged when an episode starts).
     outside: [bool; 7],
     clamped: Clamped,
+    /// `jointLimit.stepWarning`: a joint-limit episode makes the call return fmi2Warning.
+    limit_status: bool,
 }
 
 impl PlantFmu {
@@ -153,16 +155,23 @@ impl PlantFmu {
         let viol = self.plant().joint_limit_violations();
         for k in 0..7 {
             if viol[k] && !self.outside[k] {
+                let status = self.limit_status;
                 let p = self.plant();
                 let b = &p.model.bodies[k];
-                log.warning(&format!(
+                let msg = format!(
                     "joint {} (q[{}]) = {:.1} deg left its limits [{:.0}, {:.0}] deg at t = {t:.3} s (reported, not enforced)",
                     b.joint_name,
                     k + 1,
                     p.x.q[k].to_degrees(),
                     b.lower.to_degrees(),
                     b.upper.to_degrees()
-                ));
+                );
+                // logged as a warning either way; the call's status only when asked for
+                if status {
+                    log.warning(&msg);
+                } else {
+                    log.warning_logged(&msg);
+                }
             }
         }
         self.outside = viol;
@@ -192,6 +201,7 @@ impl FmuModel for PlantFmu {
             built_from: None,
             outside: [false; 7],
             clamped: Clamped::default(),
+            limit_status: false,
         })
     }
 
@@ -207,13 +217,14 @@ impl FmuModel for PlantFmu {
         self.plant = Some(plant);
         self.built_from = Some(parameter_key(v));
         self.outside = [false; 7];
+        self.limit_status = v.boolean[vrs().joint_limit_warning as usize];
         let clamped = self.plant().clamp(&inputs(v)).1;
         self.report(t0, clamped, log);
         self.write_state(v);
         Ok(())
     }
 
-    fn update_outputs(&mut self, v: &mut Values, _t: f64, initialized: bool, _log: &Logger) -> Result<(), String> {
+    fn update_outputs(&mut self, v: &mut Values, _t: f64, _inputs_time: f64, initialized: bool, _log: &Logger) -> Result<(), String> {
         if !initialized {
             // initial unknowns: from the parameters as they are now
             self.plant = Some(build_plant(v, self.resources.as_deref())?.0);
@@ -266,6 +277,7 @@ impl FmuModel for PlantFmu {
                 self.built_from = Some(key);
             }
             self.plant().x = x;
+            self.limit_status = v.boolean[vrs().joint_limit_warning as usize];
         } else {
             self.plant = None;
         }

@@ -31,6 +31,7 @@ pub struct Vrs {
     pub rotor_axis: [Vr; 2],
     pub max_step: Vr,
     pub substeps: Vr,
+    pub joint_limit_warning: Vr,
     // outputs
     pub base_position: Vr,
     pub base_r: Vr,
@@ -95,6 +96,12 @@ pub fn table() -> (Table, Vrs) {
     let substeps = t.add(
         Var::integer("integrator.substeps").parameter().min(1.0).max(1e6).start_int(1).describe("Minimum RK4 substeps per communication step"),
     );
+    let joint_limit_warning = t.add(
+        Var::boolean("jointLimit.stepWarning").parameter().start_bool(false).describe(
+            "fmi2DoStep returns fmi2Warning when a joint leaves its URDF limits (masters that stop on any non-OK status then stop); \
+             off: the episode is logged with status fmi2Warning and flagged in jointLimit[k], and the step returns fmi2OK",
+        ),
+    );
 
     let out = |n: &str, u: &str, d: &str| Var::real(n).output().unit(u).describe(d);
     let base_position = t.add_vector(out("base.position", "m", "Base origin, world frame"), &[0.0; 3]);
@@ -142,6 +149,7 @@ pub fn table() -> (Table, Vrs) {
         rotor_axis,
         max_step,
         substeps,
+        joint_limit_warning,
         base_position,
         base_r,
         base_velocity,

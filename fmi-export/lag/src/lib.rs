@@ -88,7 +88,7 @@ impl FmuModel for Lag {
         Ok(())
     }
 
-    fn update_outputs(&mut self, v: &mut Values, _t: f64, initialized: bool, _log: &Logger) -> Result<(), String> {
+    fn update_outputs(&mut self, v: &mut Values, _t: f64, _inputs_time: f64, initialized: bool, _log: &Logger) -> Result<(), String> {
         if !initialized {
             self.y = v.real[vrs().y0 as usize];
         }

@@ -48,6 +48,8 @@ pub struct ControllerParams {
     pub predict: bool,
     /// Largest RK4 substep of that prediction, s (the plant's `integrator.maxStep`).
     pub predict_max_step: f64,
+    /// Add the last prediction's residual (what the model lacked) to the next prediction.
+    pub correct_prediction: bool,
 }
 
 impl Default for ControllerParams {
@@ -65,6 +67,7 @@ impl Default for ControllerParams {
             sample_time: 1e-3,
             predict: true,
             predict_max_step: 1e-3,
+            correct_prediction: true,
         }
     }
 }
@@ -179,8 +182,9 @@ impl Controller {
 
     /// The state `dt` after `x0` under the commands issued for that interval (thrust, body
     /// torques, joint torques as output), through the actuators' limits, the controller's
-    /// actuator model and the observer's base-torque estimate when those are on
-    /// ([`crate::predict`]). The robustification's state must be the one at `x0`'s time.
+    /// actuator model and the observer's base-torque estimate when those are on, plus the
+    /// generalized acceleration `residual` ([`crate::predict`]). The robustification's
+    /// state must be the one at `x0`'s time.
     pub fn predict(
         &mut self,
         x0: &AerialManipulatorState,
@@ -188,6 +192,7 @@ impl Controller {
         thrust: f64,
         torque: &V3,
         tau: &V7,
+        residual: &V13,
     ) -> Result<AerialManipulatorState, PredictError> {
         let (p, rs) = (&self.params, &self.robust);
         let l = &p.limits;
@@ -201,6 +206,7 @@ impl Controller {
                 _ => None,
             },
             base_torque: if p.robust.observer_gain > 0.0 { rs.estimate } else { V3::zeros() },
+            residual: *residual,
         };
         predict(&self.model, &mut self.data, x0, dt, p.predict_max_step, &u)
     }

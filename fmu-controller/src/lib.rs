@@ -87,6 +87,7 @@ pub fn params(v: &Values) -> Result<ControllerParams, String> {
     p.sample_time = v.real[r.robust_sample_time as usize];
     p.predict = v.boolean[r.predict as usize];
     p.predict_max_step = v.real[r.predict_max_step as usize];
+    p.correct_prediction = v.boolean[r.correct_prediction as usize];
     p.cond_max = v.real[r.cond_max as usize];
     p.thrust_floor = v.real[r.thrust_floor as usize];
     Ok(p)
@@ -156,9 +157,11 @@ pub struct ControllerFmu {
     saturated: bool,
     /// The time the robustification's state (actuator model, observer) refers to.
     robust_time: Option<f64>,
-    /// The last predicted state and its time: the base of the next prediction while no
-    /// newer inputs arrive (the command changed at that point).
-    predicted: Option<(f64, AerialManipulatorState)>,
+    /// The last prediction: the base of the next one while no newer inputs arrive (the
+    /// command changed at that point), and the source of the residual when they do.
+    predicted: Option<Prediction>,
+    /// The generalized acceleration the model lacked over the last predicted interval.
+    residual: V13,
     /// Start-up: whether a valid state has arrived, steps since initialization, the start
     /// time, and whether the start state is standing in for the inputs.
     valid_seen: bool,
@@ -167,10 +170,22 @@ pub struct ControllerFmu {
     holding: bool,
 }
 
+/// A predicted state: its time, the interval it was predicted over, whether it started
+/// from a measured state, and the residual it was predicted with.
+#[derive(Clone, Copy, Debug)]
+struct Prediction {
+    time: f64,
+    x: AerialManipulatorState,
+    dt: f64,
+    from_measured: bool,
+    residual: V13,
+}
+
 /// The state the law is evaluated for: where it comes from and its time.
 struct Base {
     time: f64,
     x: AerialManipulatorState,
+    measured: bool,
 }
 
 impl ControllerFmu {
@@ -187,9 +202,9 @@ impl ControllerFmu {
         if measured.is_ok() {
             self.valid_seen = true;
         }
-        if let Some((tp, xp)) = self.predicted {
-            if tp > inputs_time && (self.valid_seen || self.holding) {
-                return Ok(Base { time: tp, x: xp });
+        if let Some(p) = self.predicted {
+            if p.time > inputs_time && (self.valid_seen || self.holding) {
+                return Ok(Base { time: p.time, x: p.x, measured: false });
             }
         }
         match measured {
@@ -198,7 +213,17 @@ impl ControllerFmu {
                     log.info(&format!("t = {inputs_time:.3} s: a valid state arrived; the start state no longer stands in"));
                 }
                 self.holding = false;
-                Ok(Base { time: inputs_time, x })
+                // the measurement of a time that was predicted from a measurement: what the
+                // model missed over that interval
+                let correct = self.ctl.as_ref().is_some_and(|c| c.params.correct_prediction);
+                match self.predicted {
+                    Some(p) if correct && p.from_measured && p.time == inputs_time => {
+                        let r = predict::residual(&p.residual, &x.v, &p.x.v, p.dt);
+                        self.residual = if r.iter().all(|a| a.is_finite()) { r } else { V13::zeros() };
+                    }
+                    _ => {}
+                }
+                Ok(Base { time: inputs_time, x, measured: true })
             }
             Err(e) => {
                 let hold = v.integer[vrs().hold_steps as usize].max(0) as u64;
@@ -216,7 +241,7 @@ impl ControllerFmu {
                     ));
                 }
                 self.holding = true;
-                Ok(Base { time: self.start_time, x: Self::start_state() })
+                Ok(Base { time: self.start_time, x: Self::start_state(), measured: false })
             }
         }
     }
@@ -245,9 +270,10 @@ impl ControllerFmu {
             let (thrust, torque, tau) = (v.real[r.thrust as usize], v3(v, r.torque), V7::from_column_slice(v.reals(r.tau, 7)));
             let ctl = self.ctl.as_mut().expect("controller built at initialization");
             let x = ctl
-                .predict(&base.x, t - base.time, thrust, &torque, &tau)
+                .predict(&base.x, t - base.time, thrust, &torque, &tau, &self.residual)
                 .map_err(|e| format!("at t = {t} s (sampling.predict, from the state of t = {} s): {e}", base.time))?;
-            self.predicted = Some((t, x));
+            self.predicted =
+                Some(Prediction { time: t, x, dt: t - base.time, from_measured: base.measured, residual: self.residual });
             (t, x)
         } else {
             (base.time, base.x)
@@ -292,6 +318,7 @@ impl ControllerFmu {
     fn restart(&mut self, t0: f64) {
         self.robust_time = None;
         self.predicted = None;
+        self.residual = V13::zeros();
         self.valid_seen = false;
         self.steps = 0;
         self.start_time = t0;
@@ -319,6 +346,7 @@ impl FmuModel for ControllerFmu {
             saturated: false,
             robust_time: None,
             predicted: None,
+            residual: V13::zeros(),
             valid_seen: false,
             steps: 0,
             start_time: 0.0,
@@ -367,13 +395,23 @@ impl FmuModel for ControllerFmu {
         w.f64s(s.estimate.as_slice());
         w.u8(self.robust_time.is_some() as u8);
         w.f64(self.robust_time.unwrap_or(0.0));
-        let (tp, xp) = self.predicted.unwrap_or((0.0, AerialManipulatorState::zero()));
+        let p = self.predicted.unwrap_or(Prediction {
+            time: 0.0,
+            x: AerialManipulatorState::zero(),
+            dt: 0.0,
+            from_measured: false,
+            residual: V13::zeros(),
+        });
         w.u8(self.predicted.is_some() as u8);
-        w.f64(tp);
-        w.f64s(xp.p.as_slice());
-        w.f64s(xp.r.as_slice());
-        w.f64s(xp.q.as_slice());
-        w.f64s(xp.v.as_slice());
+        w.f64(p.time);
+        w.f64s(p.x.p.as_slice());
+        w.f64s(p.x.r.as_slice());
+        w.f64s(p.x.q.as_slice());
+        w.f64s(p.x.v.as_slice());
+        w.f64(p.dt);
+        w.u8(p.from_measured as u8);
+        w.f64s(p.residual.as_slice());
+        w.f64s(self.residual.as_slice());
         w.u8(self.valid_seen as u8);
         w.f64(self.steps as f64);
         w.f64(self.start_time);
@@ -401,13 +439,18 @@ impl FmuModel for ControllerFmu {
         let rt = r.f64()?;
         self.robust_time = has_rt.then_some(rt);
         let has_pred = r.u8()? != 0;
-        let tp = r.f64()?;
-        let mut xp = AerialManipulatorState::zero();
-        r.f64s(xp.p.as_mut_slice())?;
-        r.f64s(xp.r.as_mut_slice())?;
-        r.f64s(xp.q.as_mut_slice())?;
-        r.f64s(xp.v.as_mut_slice())?;
-        self.predicted = has_pred.then_some((tp, xp));
+        let time = r.f64()?;
+        let mut x = AerialManipulatorState::zero();
+        r.f64s(x.p.as_mut_slice())?;
+        r.f64s(x.r.as_mut_slice())?;
+        r.f64s(x.q.as_mut_slice())?;
+        r.f64s(x.v.as_mut_slice())?;
+        let dt = r.f64()?;
+        let from_measured = r.u8()? != 0;
+        let mut residual = V13::zeros();
+        r.f64s(residual.as_mut_slice())?;
+        self.predicted = has_pred.then_some(Prediction { time, x, dt, from_measured, residual });
+        r.f64s(self.residual.as_mut_slice())?;
         self.valid_seen = r.u8()? != 0;
         self.steps = r.f64()? as u64;
         self.start_time = r.f64()?;

@@ -8,7 +8,9 @@
 //! for that interval, with the plant's scheme (RK4 on SE(3) × R⁷, [`dynamics::rk4`], equal
 //! substeps of at most `max_step`), and evaluates the law there. With the nominal model
 //! and the plant's step this is the plant's own step: the closed loop is the feedthrough
-//! loop.
+//! loop. What the model lacks (external wrenches, lag, gyroscope) shows in the next
+//! measurement; its generalized acceleration, one interval old, is added to the next
+//! prediction ([`residual`]).
 
 use crate::types::*;
 use dynamics::{kinematics::forward_kinematics_no_derivatives, rk4_step_timed, AerialManipulator, AerialManipulatorData, AerialManipulatorState};
@@ -29,6 +31,19 @@ pub struct Actuation {
     pub lag: Option<(f64, [f64; 4])>,
     /// An additional base torque, body frame (the observer's estimate of what is unmodelled).
     pub base_torque: V3,
+    /// A generalized acceleration added to the model's `v̇` (what the last prediction
+    /// missed: see [`residual`]).
+    pub residual: V13,
+}
+
+/// The generalized acceleration the model lacks, from the last prediction: `dt` after a
+/// measured state the prediction `predicted` was made with `used` added; the state then
+/// measured at that time has velocity `measured`. The difference `(v − v̂)/dt` is what
+/// unmodelled forces (external wrenches, an actuator lag, a rotor gyroscope) did over the
+/// interval, so `used + (v − v̂)/dt` is their generalized acceleration, one interval old
+/// (a deadbeat estimate: zero when the model is exact).
+pub fn residual(used: &V13, measured: &V13, predicted: &V13, dt: f64) -> V13 {
+    used + (measured - predicted) / dt
 }
 
 impl Actuation {
@@ -100,7 +115,7 @@ pub fn predict(
         let t0 = i as f64 * h;
         x = rk4_step_timed(&x, h, |tau_s, s| {
             forward_kinematics_no_derivatives(model, data, s);
-            dynamics::aba_after_kinematics(model, data, &u.generalized(t0 + tau_s), &[])
+            dynamics::aba_after_kinematics(model, data, &u.generalized(t0 + tau_s), &[]).map(|a| a + u.residual)
         })
         .map_err(|_| PredictError::SingularMassMatrix)?;
         if !x.is_finite() {

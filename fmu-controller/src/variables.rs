@@ -45,6 +45,7 @@ pub struct Vrs {
     pub robust_sample_time: Vr,
     pub predict: Vr,
     pub predict_max_step: Vr,
+    pub correct_prediction: Vr,
     pub hold_steps: Vr,
     // outputs
     pub thrust: Vr,
@@ -140,6 +141,10 @@ pub fn table() -> (Table, Vrs) {
     let predict_max_step = t.add(
         par("sampling.maxStep", "s", "Largest RK4 substep of the prediction (as the plant's integrator.maxStep)").min(1e-9).start(d.predict_max_step),
     );
+    let correct_prediction = t.add(Var::boolean("sampling.correctPrediction").parameter().start_bool(d.correct_prediction).describe(
+        "Add to each prediction what the last one missed: the measured minus the predicted velocity over its interval, a \
+         generalized acceleration of the unmodelled forces (external wrenches, actuator lag, gyroscope), one interval old",
+    ));
     let hold_steps = t.add(
         Var::integer("startup.holdSteps")
             .parameter()
@@ -240,6 +245,7 @@ pub fn table() -> (Table, Vrs) {
         robust_torque_estimate,
         predict,
         predict_max_step,
+        correct_prediction,
         hold_steps,
         law_time,
         horizon,

@@ -30,10 +30,10 @@ def _progress(label):
     return update, bar.close
 
 
-def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None):
+def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None, master="feedthrough", strict=False):
     update, close = _progress(sc.name)
     try:
-        res = cosim.run(sc, fmu_dir=fmu_dir, progress=update, t_end=t_end)
+        res = cosim.run(sc, fmu_dir=fmu_dir, progress=update, t_end=t_end, master=master, strict=strict)
     finally:
         close()
     s = metrics.summary(res)
@@ -88,14 +88,40 @@ def table(summaries):
     return "\n".join(lines)
 
 
+def _value(text):
+    """A parameter value from the command line: true/false, an int, a float, else a string."""
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _overrides(items, what):
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise HarnessError(f"--{what} expects NAME=VALUE, got '{item}'")
+        out[name.strip()] = _value(value)
+    return out
+
+
 def cmd_run(args):
     names = scenario.available() if (not args.scenarios or args.scenarios == ["all"]) else args.scenarios
     scs = [scenario.load(n) for n in names]
+    for sc in scs:
+        sc.controller.update(_overrides(args.controller, "controller"))
+        sc.plant.update(_overrides(args.plant, "plant"))
     out_root = Path(args.out)
     summaries = []
     for sc in scs:
-        print(f"running {sc.name}: {sc.description}", flush=True)
-        s = run_one(sc, out_root, args.fmu_dir, make_plots=not args.no_plots, t_end=args.t_end)
+        print(f"running {sc.name} ({args.master}): {sc.description}", flush=True)
+        s = run_one(sc, out_root, args.fmu_dir, make_plots=not args.no_plots, t_end=args.t_end, master=args.master, strict=args.strict)
         if s["diverged"]:
             print(f"  {sc.name} stopped: diverged ({s['divergence']})", flush=True)
         for c in s["checks"]:
@@ -128,6 +154,12 @@ def main(argv=None):
     r.add_argument("--out", default=str(ROOT / "results"))
     r.add_argument("--t-end", type=float, default=None, help="override the horizon, s")
     r.add_argument("--no-plots", action="store_true")
+    r.add_argument("--master", choices=cosim.MASTERS, default="feedthrough",
+                   help="how the calls are ordered: " + "; ".join(f"{k}: {v}" for k, v in cosim.MASTER_HELP.items()))
+    r.add_argument("--controller", action="append", metavar="NAME=VALUE",
+                   help="set a controller parameter (repeatable), e.g. sampling.predict=false")
+    r.add_argument("--plant", action="append", metavar="NAME=VALUE", help="set a plant parameter (repeatable)")
+    r.add_argument("--strict", action="store_true", help="stop on any status other than fmi2OK (as PyFMI's master does)")
     sub.add_parser("list", help="list the scenarios")
     sub.add_parser("bench", help="wall time of the 20 s nominal scenario and the share inside the FMUs")
     args = ap.parse_args(argv)

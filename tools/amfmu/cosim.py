@@ -1,6 +1,6 @@
-"""The co-simulation master: controller evaluated first at every communication point, then
-the plant, connected by variable name; external wrenches and the actuator lag injected
-between them."""
+"""The co-simulation master: the controller and the plant connected by variable name, the
+calls ordered as one of three kinds of master does it (MASTERS), external wrenches and the
+actuator lag injected between them."""
 import math
 import re
 import time
@@ -85,16 +85,29 @@ class Result:
         return [{"joint": f"q[{j}]", "first_time_s": t} for j, t in sorted(first.items())]
 
 
-def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None) -> Result:
+MASTERS = ("feedthrough", "gs", "jacobi")
+MASTER_HELP = {
+    "feedthrough": "set the controller's inputs and read its outputs at once, then step both (ModelStructure order)",
+    "gs": "FMI 2.0 §4.2.4-conforming Gauss-Seidel, controller first: step it, read it, set and step the plant, read it",
+    "jacobi": "every FMU steps, then values are exchanged (libcosim, ecos, PyFMI, FMPy-SSP)",
+}
+
+
+def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False) -> Result:
+    """One co-simulation of `scenario`. `master` orders the calls (MASTERS); the initial
+    exchange is done in initialization mode, as masters do. `strict`: any non-OK status
+    stops the run (PyFMI's behaviour)."""
+    if master not in MASTERS:
+        raise HarnessError(f"unknown master '{master}' (one of {', '.join(MASTERS)})")
     fmu_dir = Path(fmu_dir)
     t_end = scenario.t_end if t_end is None else t_end
-    plant = Fmu(fmu_dir / f"{PLANT}.fmu", "plant", scenario.plant)
+    plant = Fmu(fmu_dir / f"{PLANT}.fmu", "plant", scenario.plant, initialize=False, strict=strict)
     ctl = None
     try:
-        ctl = Fmu(fmu_dir / f"{CONTROLLER}.fmu", "controller", scenario.controller)
+        ctl = Fmu(fmu_dir / f"{CONTROLLER}.fmu", "controller", scenario.controller, initialize=False, strict=strict)
         state_out = plant.reals(STATE + PLANT_EXTRA)
         ctl_in = ctl.reals(STATE)
-        ctl_out = ctl.reals(COMMANDS + CTL_EXTRA)
+        ctl_out = ctl.reals(COMMANDS + CTL_EXTRA + ["sampling.lawTime"])
         plant_in = plant.reals(COMMANDS + WRENCH)
         # the actuator limits the controller saturates to (its limits.* parameters)
         lim = ctl.reals(["limits.thrustMin", "limits.thrustMax"] + vec("limits.torque", 3) + vec("limits.tau", 7)).get()
@@ -107,52 +120,91 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None) -> Resul
         # where each logged signal sits in what is read from the plant and the controller
         s_names, c_names = STATE + PLANT_EXTRA, COMMANDS + CTL_EXTRA
         s_com, s_ee, s_q = span(s_names, "com.position[1]", 3), span(s_names, "ee.position[1]", 3), span(s_names, "q[1]", 7)
-        c_raw, c_ee_err = span(c_names, "raw.thrust", 11), span(c_names, "err.ee.position[1]", 3)
+        c_raw = span(c_names, "raw.thrust", 11)
         c_ee_ang, c_com_err = c_names.index("err.ee.angle"), span(c_names, "err.com[1]", 3)
         c_e_r, c_cond = span(c_names, "err.R[1]", 3), c_names.index("J3.cond")
         c_ee_ref, c_com_ref = span(c_names, "ref.ee.position[1]", 3), span(c_names, "ref.com.position[1]", 3)
+        c_law_time = len(c_names)
         nc = len(COMMANDS)
+        # initial exchange in initialization mode: plant state -> controller -> commands
+        s = state_out.get().copy()
+        ctl_in.set(s[:ns])
+        c = ctl_out.get().copy()
+        plant.exit_initialization()
+        ctl.exit_initialization()
         diverged, reason = False, ""
+        law_time_offset = 0.0
         t0 = time.perf_counter()
         k_done = 0
-        for k in range(n + 1):
-            t = k * scenario.dt
-            s = state_out.get()
-            if not np.all(np.isfinite(s)):
-                diverged, reason = True, f"non-finite plant state at t = {t:.3f} s"
-                break
-            ctl_in.set(s[:ns])
-            c = ctl_out.get()
-            cmd = c[:nc].copy()
-            applied = cmd.copy()
-            if lag:
-                applied[lag_idx] = lag(cmd[lag_idx])
+
+        def wrench(t):
             w = np.zeros(len(WRENCH))
             for d in scenario.wrenches:
                 if d.t_start <= t < d.t_stop:
                     o = 0 if d.target == "base" else 6
                     w[o:o + 3] += d.force
                     w[o + 3:o + 6] += d.moment
-            ee_err = c[c_ee_err]
-            data[k] = np.concatenate([[t], s[s_ee], c[c_ee_ref], ee_err, [c[c_ee_ang]], s[s_com], c[c_com_ref], c[c_com_err], c[c_e_r],
-                                      cmd, applied[:4], c[c_raw], [c[c_cond]], s[s_q], w[0:3], w[6:9]])
-            k_done = k
-            if not np.all(np.isfinite(c)) or np.linalg.norm(ee_err) > 2.0:
-                diverged, reason = True, f"end-effector error {np.linalg.norm(ee_err):.3g} m at t = {t:.3f} s"
-                break
-            if k == n:
-                break
-            plant_in.set(np.concatenate([applied, w]))
-            try:
-                ctl.do_step(t, scenario.dt)
-                plant.do_step(t, scenario.dt)
-            except HarnessError as err:
-                diverged, reason = True, str(err)
-                break
-            if progress is not None:
-                progress(k + 1, n)
+            return w
+
+        try:
+            for k in range(n + 1):
+                t = k * scenario.dt
+                last = k == n
+                # the plant's state at t (s) and the controller's outputs for [t, t + h] (c)
+                if master == "feedthrough":
+                    s = state_out.get().copy()
+                    if not np.all(np.isfinite(s)):
+                        diverged, reason = True, f"non-finite plant state at t = {t:.3f} s"
+                        break
+                    ctl_in.set(s[:ns])
+                    c = ctl_out.get().copy()
+                elif master == "gs":
+                    # the controller's inputs hold s since the last step (or initialization)
+                    ctl.do_step(t, scenario.dt)
+                    c = ctl_out.get().copy()
+                # jacobi: s and c were both read after the last step (or in initialization)
+                cmd = c[:nc].copy()
+                applied = cmd.copy()
+                if lag:
+                    applied[lag_idx] = lag(cmd[lag_idx])
+                w = wrench(t)
+                ee = s[s_ee]
+                ee_err = ee - c[c_ee_ref]
+                law_time_offset = max(law_time_offset, abs(c[c_law_time] - t))
+                data[k] = np.concatenate([[t], ee, c[c_ee_ref], ee_err, [c[c_ee_ang]], s[s_com], c[c_com_ref], c[c_com_err], c[c_e_r],
+                                          cmd, applied[:4], c[c_raw], [c[c_cond]], s[s_q], w[0:3], w[6:9]])
+                k_done = k
+                if not np.all(np.isfinite(c)) or np.linalg.norm(ee_err) > 2.0:
+                    diverged, reason = True, f"end-effector error {np.linalg.norm(ee_err):.3g} m at t = {t:.3f} s"
+                    break
+                if last:
+                    break
+                plant_in.set(np.concatenate([applied, w]))
+                if master == "feedthrough":
+                    ctl.do_step(t, scenario.dt)
+                    plant.do_step(t, scenario.dt)
+                elif master == "gs":
+                    plant.do_step(t, scenario.dt)
+                    s = state_out.get().copy()
+                    ctl_in.set(s[:ns])
+                else:
+                    ctl_in.set(s[:ns])
+                    ctl.do_step(t, scenario.dt)
+                    plant.do_step(t, scenario.dt)
+                    s = state_out.get().copy()
+                    c = ctl_out.get().copy()
+                if master != "feedthrough" and not np.all(np.isfinite(s)):
+                    diverged, reason = True, f"non-finite plant state at t = {t + scenario.dt:.3f} s"
+                    break
+                if progress is not None:
+                    progress(k + 1, n)
+        except HarnessError as err:
+            diverged, reason = True, str(err)
         wall = time.perf_counter() - t0
-        return Result(scenario, data[:k_done + 1], diverged, reason, wall, plant.time_in_fmu + ctl.time_in_fmu, plant.warnings(), limits)
+        res = Result(scenario, data[:k_done + 1], diverged, reason, wall, plant.time_in_fmu + ctl.time_in_fmu, plant.warnings(), limits)
+        res.master = master
+        res.law_time_offset = law_time_offset
+        return res
     finally:
         plant.close()
         if ctl is not None:

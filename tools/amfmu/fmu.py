@@ -43,7 +43,11 @@ class HarnessError(Exception):
 
 
 class Fmu:
-    def __init__(self, path, instance_name, parameters=None):
+    """`strict`: any status other than fmi2OK from a step, get or set is an error (the way
+    PyFMI's master treats fmi2Warning). `initialize=False` leaves the instance in
+    initialization mode (values may be exchanged there) until `exit_initialization()`."""
+
+    def __init__(self, path, instance_name, parameters=None, initialize=True, strict=False):
         path = Path(path)
         if not path.is_file():
             raise HarnessError(f"FMU not found: {path} (build it with tools/main.sh or "
@@ -60,14 +64,25 @@ class Fmu:
         self.slave.enterInitializationMode()
         for name, value in (parameters or {}).items():
             self.set_start(name, value)
-        try:
-            self.slave.exitInitializationMode()
-        except Exception:
-            raise HarnessError(f"{path.name}: initialization failed: {self.last_error()}") from None
         self.time_in_fmu = 0.0
+        self.error_from = 1 if strict else 2  # the lowest status that stops the run
         self._get = self.slave._functions["fmi2GetReal"]
         self._set = self.slave._functions["fmi2SetReal"]
         self._step = self.slave._functions["fmi2DoStep"]
+        if initialize:
+            self.exit_initialization()
+
+    def exit_initialization(self):
+        try:
+            self.slave.exitInitializationMode()
+        except Exception:
+            raise HarnessError(f"{self.path.name}: initialization failed: {self.last_error()}") from None
+
+    def _check(self, status, what):
+        if status >= self.error_from:
+            label = _LABELS[status] if 0 <= status < len(_LABELS) else str(status)
+            msg = self.last_error() if status > 1 else (self.warnings() or ["(no message)"])[-1]
+            raise HarnessError(f"{self.path.name}: {what} returned {label}: {msg}")
 
     def last_error(self):
         errors = [m for (s, m) in self.log if s >= 3]
@@ -99,8 +114,7 @@ class Fmu:
         t0 = time.perf_counter()
         status = self._step(self.slave.component, t, h, 1)
         self.time_in_fmu += time.perf_counter() - t0
-        if status > 1:
-            raise HarnessError(f"{self.path.name}: fmi2DoStep failed at t = {t:.3f} s: {self.last_error()}")
+        self._check(status, f"fmi2DoStep at t = {t:.3f} s")
 
     def close(self):
         try:
@@ -126,8 +140,7 @@ class Block:
         t0 = time.perf_counter()
         st = self.fmu._get(self.fmu.slave.component, self.vr, self.n, self._ptr)
         self.fmu.time_in_fmu += time.perf_counter() - t0
-        if st > 1:
-            raise HarnessError(f"{self.fmu.path.name}: fmi2GetReal failed: {self.fmu.last_error()}")
+        self.fmu._check(st, "fmi2GetReal")
         return self.values
 
     def set(self, values):
@@ -135,5 +148,4 @@ class Block:
         t0 = time.perf_counter()
         st = self.fmu._set(self.fmu.slave.component, self.vr, self.n, self._ptr)
         self.fmu.time_in_fmu += time.perf_counter() - t0
-        if st > 1:
-            raise HarnessError(f"{self.fmu.path.name}: fmi2SetReal failed: {self.fmu.last_error()}")
+        self.fmu._check(st, "fmi2SetReal")

@@ -30,6 +30,9 @@ def summary(res: Result) -> dict:
     inputs = {n: {"min": float(np.min(cmd[:, i])), "max": float(np.max(cmd[:, i]))} for i, n in enumerate(names)}
     s = {
         "scenario": res.scenario.name,
+        "master": getattr(res, "master", "feedthrough"),
+        # the controller's outputs of each row belong to that row's time (sampling.lawTime)
+        "controller_law_time_offset_max_s": float(getattr(res, "law_time_offset", 0.0)),
         "diverged": bool(res.diverged),
         "divergence": res.reason or None,
         "t_end": float(t[-1]),

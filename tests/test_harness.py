@@ -118,3 +118,57 @@ def test_robustified_controller_meets_its_target_also_with_a_mismatched_lag(fmu_
     assert not s["diverged"], s["divergence"]
     assert s["ee_position_error_rms_m"] <= 5e-3
     assert all(c["passed"] for c in s["checks"]), s["checks"]
+
+
+# -- masters: the same closed loop whichever way the calls are ordered -----------------------
+
+NOMINAL_EE_MAX_M = 1e-4  # 0.1 mm over [2, 20] s
+
+
+@pytest.mark.parametrize("master,controller", [("feedthrough", {}), ("gs", {"sampling.predict": False}), ("jacobi", {})])
+def test_nominal_tracks_in_every_master(fmu_dir, master, controller):
+    sc = scenario.load("nominal")
+    sc.controller.update(controller)
+    res = cosim.run(sc, fmu_dir=fmu_dir, master=master)
+    s = metrics.summary(res)
+    assert not s["diverged"] and s["t_end"] == pytest.approx(20.0), s["divergence"]
+    assert s["master"] == master
+    # every row's controller outputs are the law at that row's time
+    assert s["controller_law_time_offset_max_s"] < 1e-9
+    assert s["ee_position_error_max_m"] <= NOMINAL_EE_MAX_M, (master, s["ee_position_error_max_m"])
+
+
+def test_a_conforming_gauss_seidel_master_needs_predict_off(fmu_dir):
+    # predicting in a master that applies the outputs over the step just taken acts a step
+    # early: the README's table tells which setting goes with which master
+    sc = scenario.load("nominal")
+    s = metrics.summary(cosim.run(sc, fmu_dir=fmu_dir, master="gs"))
+    assert s["ee_position_error_max_m"] > 3 * NOMINAL_EE_MAX_M
+
+
+@pytest.mark.parametrize("name", ["disturbances", "disturbed-robust"])
+def test_disturbed_scenarios_through_jacobi_match_feedthrough(fmu_dir, name):
+    out = {}
+    for master in ("feedthrough", "jacobi"):
+        s = metrics.summary(cosim.run(scenario.load(name), fmu_dir=fmu_dir, master=master))
+        assert not s["diverged"], (master, s["divergence"])
+        out[master] = s["ee_position_error_max_m"]
+    assert out["jacobi"] <= 1.5 * out["feedthrough"], out
+
+
+def test_a_master_that_stops_on_any_warning_runs_the_nominal_loop(fmu_dir):
+    # PyFMI's master stops on fmi2Warning: joint-limit episodes are logged, not returned
+    sc = scenario.load("nominal")
+    res = cosim.run(sc, fmu_dir=fmu_dir, master="jacobi", strict=True)
+    assert not res.diverged and res.col("t")[-1] == pytest.approx(20.0), res.reason
+    assert [v["joint"] for v in res.joint_limit_violations()] == ["q[7]"]  # still logged as a warning
+    # the old status, on request, stops such a master when q7 leaves its limit
+    sc.plant["jointLimit.stepWarning"] = True
+    res = cosim.run(sc, fmu_dir=fmu_dir, master="jacobi", strict=True)
+    assert res.diverged and "WARNING" in res.reason and "lwr_a7" in res.reason, res.reason
+    assert 4.0 < res.col("t")[-1] < 6.0
+
+
+def test_unknown_master_is_a_clear_error(fmu_dir):
+    with pytest.raises(HarnessError, match="unknown master 'seidel'"):
+        cosim.run(scenario.load("nominal"), fmu_dir=fmu_dir, master="seidel")

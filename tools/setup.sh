@@ -2,7 +2,8 @@
 # The project's own set-up, idempotent, sourced by tools/main.sh and tools/test.sh:
 #  - a project-local Python venv (.venv) with the pinned requirements.txt;
 #  - libclang for bindgen (fmi-sys, fmi) from the PyPI `libclang` wheel in that venv, with
-#    gcc's builtin headers, written to .cargo/config.toml so that plain `cargo` works too.
+#    gcc's builtin headers, written to .cargo/config.toml so that plain `cargo` works too;
+#  - Debian's libtbb12 for ecospy (apt-get when run as root, else the command to run).
 # Needs only a Rust toolchain and Python 3 (>= 3.10) on the machine.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -19,6 +20,17 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
   "$VENV/bin/python" -m pip install --disable-pip-version-check -q --upgrade pip >&2
   "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$ROOT/requirements.txt" >&2
   echo "$want" > "$STAMP"
+fi
+# ecos (ecospy) loads libtbb.so.12: Debian's libtbb12, installed here when running as root
+if ! "$VENV/bin/python" -c 'import ctypes; ctypes.CDLL("libtbb.so.12")' 2>/dev/null; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "setup: installing Debian libtbb12 (libtbb.so.12, for ecos)" >&2
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null 2>&1 \
+      || { apt-get update -qq >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null 2>&1; } \
+      || echo "setup: could not install libtbb12; ecos will not load (sudo apt-get install libtbb12)" >&2
+  else
+    echo "setup: libtbb.so.12 is missing, ecos will not load: sudo apt-get install libtbb12" >&2
+  fi
 fi
 CLANG_DIR="$("$VENV/bin/python" -c 'import clang, os; print(os.path.join(os.path.dirname(clang.__file__), "native"))')"
 GCC_INC="$(gcc -print-file-name=include 2>/dev/null || true)"

@@ -195,15 +195,18 @@ impl ControllerFmu {
     }
 
     /// The most recent known state: the prediction made at a later point than the inputs
-    /// were set, else the inputs; during start-up, the start state for inputs that are not
-    /// a valid state (bounded by `startup.holdSteps`).
-    fn base(&mut self, v: &Values, inputs_time: f64, log: &Logger) -> Result<Base, String> {
+    /// were set, else the inputs; during start-up, the start state for inputs that are all
+    /// zero (bounded by `startup.holdSteps`).
+    /// `initialized`: after initialization mode (a valid state before it may be the inputs'
+    /// start values that no master set, so it does not end the start-up).
+    fn base(&mut self, v: &Values, inputs_time: f64, initialized: bool, log: &Logger) -> Result<Base, String> {
         let measured = state(v);
-        if measured.is_ok() {
+        if measured.is_ok() && initialized {
             self.valid_seen = true;
         }
+        let hold = v.integer[vrs().hold_steps as usize].max(0) as u64;
         if let Some(p) = self.predicted {
-            if p.time > inputs_time && (self.valid_seen || self.holding) {
+            if p.time > inputs_time && (self.valid_seen || (self.holding && self.steps <= hold)) {
                 return Ok(Base { time: p.time, x: p.x, measured: false });
             }
         }
@@ -226,24 +229,34 @@ impl ControllerFmu {
                 Ok(Base { time: inputs_time, x, measured: true })
             }
             Err(e) => {
-                let hold = v.integer[vrs().hold_steps as usize].max(0) as u64;
-                if self.valid_seen || self.steps > hold {
-                    return Err(if self.valid_seen {
+                // all zeros: connections a master zero-initialises before its first exchange
+                // (FMPy's simulate_ssp); anything else invalid is an error at once
+                let unset = Self::inputs_all_zero(v);
+                if self.valid_seen || !unset || hold == 0 || self.steps > hold {
+                    return Err(if self.valid_seen || !unset {
                         e
                     } else {
-                        format!("{e}; no valid state arrived within startup.holdSteps = {hold} steps")
+                        format!("{e}: every input is 0 and no valid state arrived within startup.holdSteps = {hold} steps")
                     });
                 }
                 if !self.holding {
                     log.warning(&format!(
-                        "{e} before the first exchange: the start state (the inputs' start values) stands in \
-                         for at most startup.holdSteps = {hold} steps (flag.startupHold)"
+                        "{e}: every input is 0 before the first exchange; the start state (the inputs' start values) \
+                         stands in for at most startup.holdSteps = {hold} steps (flag.startupHold)"
                     ));
                 }
                 self.holding = true;
                 Ok(Base { time: self.start_time, x: Self::start_state(), measured: false })
             }
         }
+    }
+
+    /// Whether every input is exactly 0.
+    fn inputs_all_zero(v: &Values) -> bool {
+        let r = vrs();
+        [(r.base_position, 3), (r.base_r, 9), (r.base_velocity, 3), (r.base_omega, 3), (r.q, 7), (r.qd, 7)]
+            .iter()
+            .all(|&(vr, n)| v.reals(vr, n).iter().all(|x| *x == 0.0))
     }
 
     /// Brings the robustification's state (actuator model, observer) to time `t` under the
@@ -261,8 +274,8 @@ impl ControllerFmu {
     }
 
     /// Evaluates the law for the base state, predicted to `t` when asked for.
-    fn evaluate(&mut self, v: &mut Values, t: f64, inputs_time: f64, log: &Logger) -> Result<(), String> {
-        let base = self.base(v, inputs_time, log)?;
+    fn evaluate(&mut self, v: &mut Values, t: f64, inputs_time: f64, initialized: bool, log: &Logger) -> Result<(), String> {
+        let base = self.base(v, inputs_time, initialized, log)?;
         let ctl = self.ctl.as_ref().expect("controller built at initialization");
         let (t_law, x) = if ctl.params.predict && t > base.time {
             self.advance_robust(base.time);
@@ -357,7 +370,7 @@ impl FmuModel for ControllerFmu {
     fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String> {
         self.ensure_built(v, Some(log))?;
         self.restart(t0);
-        self.evaluate(v, t0, t0, log)
+        self.evaluate(v, t0, t0, false, log)
     }
 
     fn update_outputs(&mut self, v: &mut Values, t: f64, inputs_time: f64, initialized: bool, log: &Logger) -> Result<(), String> {
@@ -369,7 +382,7 @@ impl FmuModel for ControllerFmu {
             self.ensure_built(v, None)?;
             self.restart(t);
         }
-        self.evaluate(v, t, inputs_time, log)
+        self.evaluate(v, t, inputs_time, initialized, log)
     }
 
     fn do_step(&mut self, _v: &mut Values, _t: f64, _h: f64, _log: &Logger) -> Result<(), String> {

@@ -152,9 +152,10 @@ pub fn table() -> (Table, Vrs) {
             .max(1e6)
             .start_int(1)
             .describe(
-                "Until the first valid state arrives, and for at most this many steps, inputs that are not a valid state \
-                 (e.g. all zeros from a master that zero-initialises its connections) are replaced by the inputs' start values \
-                 (the start state), with flag.startupHold and a warning; 0: such inputs are an error at once",
+                "Until the first valid state arrives after initialization, and for at most this many steps, inputs that are all \
+                 zero (connections a master zero-initialises before its first exchange, as FMPy's simulate_ssp does) are \
+                 replaced by the inputs' start values (the start state), with flag.startupHold and a warning; 0: an error at \
+                 once, like any other input that is not a valid state",
             ),
     );
 

@@ -3,8 +3,8 @@
 //! as the C export calls them), counted by a global allocator on this thread, for each way
 //! a master orders its calls (the Jacobi loop runs the controller's prediction).
 
-mod common;
-use common::{Loop, Master};
+mod cosim;
+use cosim::{Loop, Master};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 

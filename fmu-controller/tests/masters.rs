@@ -2,8 +2,8 @@
 //! Gauss-Seidel with `sampling.predict = false`, and Jacobi (exchange after every FMU
 //! stepped) with the default prediction, reproduce the feedthrough loop.
 
-mod common;
-use common::{Loop, Master};
+mod cosim;
+use cosim::{Loop, Master};
 
 const H: f64 = 1e-3;
 const STEPS: usize = 1500;
@@ -43,4 +43,46 @@ fn gauss_seidel_with_prediction_leads_by_a_step() {
     let ft = run(Master::Feedthrough, true);
     let gs = run(Master::GaussSeidel, true);
     assert!(max_diff(&ft, &gs) > 1e-5);
+}
+
+#[test]
+fn the_prediction_learns_what_the_model_lacks() {
+    // a constant external force on the end-effector that only the plant knows: the
+    // prediction's residual brings the Jacobi loop back to the feedthrough loop
+    let (p, c) = (fmu_plant::vrs(), fmu_controller::vrs());
+    let push = [(p.ee_force, 15.0), (p.ee_force + 1, -10.0), (p.base_force + 2, 30.0)];
+    let run = |master, correct| {
+        Loop::configured(master, H, &[(c.predict, true), (c.correct_prediction, correct)], &push).run(STEPS)
+    };
+    let ft = run(Master::Feedthrough, true);
+    let (with, without) = (max_diff(&ft, &run(Master::Jacobi, true)), max_diff(&ft, &run(Master::Jacobi, false)));
+    assert!(with < 0.05 * without, "Jacobi vs feedthrough: {with:e} m with the residual, {without:e} m without");
+}
+
+#[test]
+fn fmu_states_restore_the_prediction() {
+    use fmi_export::Instance;
+    use fmu_controller::ControllerFmu;
+    use fmu_plant::PlantFmu;
+    let mut l = Loop::new(Master::Jacobi, true, H);
+    for k in 0..300 {
+        l.step(k);
+    }
+    let (sp, sc) =
+        (cosim::inst::<PlantFmu>(l.plant).save_state("get").unwrap(), cosim::inst::<ControllerFmu>(l.ctl).save_state("get").unwrap());
+    let (cmd0, state0) = (l.cmd.clone(), l.state.clone());
+    let first: Vec<_> = (300..500).map(|k| {
+        l.step(k);
+        l.ee.clone()
+    }).collect();
+    let _ = Instance::<PlantFmu>::check_state(&sp).unwrap();
+    cosim::inst::<PlantFmu>(l.plant).load_state("set", &sp).unwrap();
+    cosim::inst::<ControllerFmu>(l.ctl).load_state("set", &sc).unwrap();
+    // the master's own buffers are part of its state, too
+    (l.cmd, l.state) = (cmd0, state0);
+    let again: Vec<_> = (300..500).map(|k| {
+        l.step(k);
+        l.ee.clone()
+    }).collect();
+    assert_eq!(first, again);
 }

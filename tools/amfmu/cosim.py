@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import reference
 from .fmu import Fmu, HarnessError
 from .scenario import Scenario
 
@@ -116,6 +117,10 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="
         lag = FirstOrderLag(scenario.lag.time_constant, scenario.dt) if scenario.lag else None
         n = int(round(t_end / scenario.dt))
         data = np.full((n + 1, len(COLUMNS)), np.nan)
+        # the end-effector error is the plant's ee.position against the paper's reference
+        # (28), computed here independently of the controller (reference.py)
+        ref_params = reference.parameters(ctl.path, {k: v for k, v in scenario.controller.items() if k.startswith("reference.")})
+        x_ed = reference.x_ed(np.arange(n + 1) * scenario.dt, ref_params)
         ns = len(STATE)
         # where each logged signal sits in what is read from the plant and the controller
         s_names, c_names = STATE + PLANT_EXTRA, COMMANDS + CTL_EXTRA
@@ -123,7 +128,7 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="
         c_raw = span(c_names, "raw.thrust", 11)
         c_ee_ang, c_com_err = c_names.index("err.ee.angle"), span(c_names, "err.com[1]", 3)
         c_e_r, c_cond = span(c_names, "err.R[1]", 3), c_names.index("J3.cond")
-        c_ee_ref, c_com_ref = span(c_names, "ref.ee.position[1]", 3), span(c_names, "ref.com.position[1]", 3)
+        c_com_ref = span(c_names, "ref.com.position[1]", 3)
         c_law_time = len(c_names)
         nc = len(COMMANDS)
         # initial exchange in initialization mode: plant state -> controller -> commands
@@ -169,9 +174,9 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="
                     applied[lag_idx] = lag(cmd[lag_idx])
                 w = wrench(t)
                 ee = s[s_ee]
-                ee_err = ee - c[c_ee_ref]
+                ee_err = ee - x_ed[k]
                 law_time_offset = max(law_time_offset, abs(c[c_law_time] - t))
-                data[k] = np.concatenate([[t], ee, c[c_ee_ref], ee_err, [c[c_ee_ang]], s[s_com], c[c_com_ref], c[c_com_err], c[c_e_r],
+                data[k] = np.concatenate([[t], ee, x_ed[k], ee_err, [c[c_ee_ang]], s[s_com], c[c_com_ref], c[c_com_err], c[c_e_r],
                                           cmd, applied[:4], c[c_raw], [c[c_cond]], s[s_q], w[0:3], w[6:9]])
                 k_done = k
                 if not np.all(np.isfinite(c)) or np.linalg.norm(ee_err) > 2.0:

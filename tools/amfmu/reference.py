@@ -1,0 +1,57 @@
+"""The paper's end-effector position reference x_ed(t), eq (28), in NumPy, independent of the
+controller FMU's Rust implementation (scenario.md, "Reference (27)-(33)"):
+
+    x_c(t) = c + A_b [-sin(w_b t), -cos(w_b t), sin(w_b t) + d t]
+    x_a(t) = A_a [sin(w_a t), cos(w_a t), cos(w_a t)]
+    x_ed(t) = x_c(t) + x_a(t)
+
+The constants are the controller's `reference.*` parameters; their defaults are read from the
+start values in the controller FMU's modelDescription.xml, and any of them can be overridden
+by name (e.g. {"reference.center[3]": 1.5})."""
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+CONTROLLER_FMU = ROOT / "target" / "fmu" / "AerialManipulatorController.fmu"
+
+# the parameters eq (28) needs (names as in the controller's modelDescription)
+NAMES = ["reference.center[1]", "reference.center[2]", "reference.center[3]", "reference.basicAmplitude",
+         "reference.basicFrequency", "reference.drift", "reference.agileAmplitude", "reference.agileFrequency"]
+
+
+def parameters(controller_fmu=CONTROLLER_FMU, overrides=None) -> dict:
+    """Every `reference.*` parameter of the controller FMU with its start value (float),
+    updated with `overrides` (names must be `reference.*` parameters of the FMU)."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(controller_fmu))
+    params = {v.name: float(v.start) for v in md.modelVariables
+              if v.name.startswith("reference.") and v.causality == "parameter" and v.type == "Real"}
+    missing = [n for n in NAMES if n not in params]
+    if missing:
+        raise KeyError(f"{Path(controller_fmu).name} has no parameter(s) {missing}")
+    for name, value in (overrides or {}).items():
+        if name not in params:
+            raise KeyError(f"{Path(controller_fmu).name} has no Real parameter '{name}'")
+        params[name] = float(value)
+    return params
+
+
+def x_ed(t, params=None) -> np.ndarray:
+    """End-effector position reference at the times `t` (scalar or array, s): shape (3,) for
+    a scalar t, (len(t), 3) otherwise. `params`: a dict from `parameters()` (default: the
+    controller FMU's start values)."""
+    p = parameters() if params is None else params
+    t = np.asarray(t, dtype=float)
+    scalar = t.ndim == 0
+    t = np.atleast_1d(t)
+    c = np.array([p["reference.center[1]"], p["reference.center[2]"], p["reference.center[3]"]])
+    ab, wb, d = p["reference.basicAmplitude"], p["reference.basicFrequency"], p["reference.drift"]
+    aa, wa = p["reference.agileAmplitude"], p["reference.agileFrequency"]
+    sb, cb = np.sin(wb * t), np.cos(wb * t)
+    sa, ca = np.sin(wa * t), np.cos(wa * t)
+    x_c = c + ab * np.column_stack([-sb, -cb, sb + d * t])
+    x_a = aa * np.column_stack([sa, ca, ca])
+    x = x_c + x_a
+    return x[0] if scalar else x

@@ -125,7 +125,7 @@ def test_robustified_controller_meets_its_target_also_with_a_mismatched_lag(fmu_
 NOMINAL_EE_MAX_M = 1e-4  # 0.1 mm over [2, 20] s
 
 
-@pytest.mark.parametrize("master,controller", [("feedthrough", {}), ("gs", {"sampling.predict": False}), ("jacobi", {})])
+@pytest.mark.parametrize("master,controller", [("feedthrough", {}), ("gs", {}), ("gs", {"sampling.predict": False}), ("jacobi", {})])
 def test_nominal_tracks_in_every_master(fmu_dir, master, controller):
     sc = scenario.load("nominal")
     sc.controller.update(controller)
@@ -133,27 +133,35 @@ def test_nominal_tracks_in_every_master(fmu_dir, master, controller):
     s = metrics.summary(res)
     assert not s["diverged"] and s["t_end"] == pytest.approx(20.0), s["divergence"]
     assert s["master"] == master
-    # every row's controller outputs are the law at that row's time
-    assert s["controller_law_time_offset_max_s"] < 1e-9
+    # every row's controller outputs are the law at that row's time (a Gauss-Seidel master
+    # with the defaults: a step ahead for the first 20 steps, until the order is known)
+    assert s["controller_law_time_offset_max_s"] < (1e-9 if controller or master != "gs" else sc.dt + 1e-9)
     assert s["ee_position_error_max_m"] <= NOMINAL_EE_MAX_M, (master, s["ee_position_error_max_m"])
+    # the controller told the master's order from its first predictions (sampling.detectOrder)
+    sampling = s["controller_sampling"]
+    if master == "jacobi":
+        assert sampling["predicting"] and abs(sampling["order_coefficient"]) < 0.1, sampling
+    elif master == "gs" and not controller:
+        assert not sampling["predicting"] and abs(sampling["order_coefficient"] - 1.0) < 0.1, sampling
 
 
-def test_a_conforming_gauss_seidel_master_needs_predict_off(fmu_dir):
+def test_without_the_order_detection_a_gauss_seidel_master_needs_predict_off(fmu_dir):
     # predicting in a master that applies the outputs over the step just taken acts a step
-    # early: the README's table tells which setting goes with which master
+    # early: the detection (or sampling.predict = false) is what makes such a master right
     sc = scenario.load("nominal")
+    sc.controller.update({"sampling.detectOrder": False, "sampling.correctPrediction": False})
     s = metrics.summary(cosim.run(sc, fmu_dir=fmu_dir, master="gs"))
     assert s["ee_position_error_max_m"] > 3 * NOMINAL_EE_MAX_M
 
 
 @pytest.mark.parametrize("name", ["disturbances", "disturbed-robust"])
-def test_disturbed_scenarios_through_jacobi_match_feedthrough(fmu_dir, name):
+def test_disturbed_scenarios_through_jacobi_and_gs_match_feedthrough(fmu_dir, name):
     out = {}
-    for master in ("feedthrough", "jacobi"):
+    for master in ("feedthrough", "jacobi", "gs"):
         s = metrics.summary(cosim.run(scenario.load(name), fmu_dir=fmu_dir, master=master))
         assert not s["diverged"], (master, s["divergence"])
         out[master] = s["ee_position_error_max_m"]
-    assert out["jacobi"] <= 1.5 * out["feedthrough"], out
+    assert out["jacobi"] <= 1.5 * out["feedthrough"] and out["gs"] <= 1.5 * out["feedthrough"], out
 
 
 def test_a_master_that_stops_on_any_warning_runs_the_nominal_loop(fmu_dir):

@@ -67,6 +67,14 @@ impl Logger {
         }
     }
 
+    /// [`Logger::info`] with the message built only when it will be sent (no formatting,
+    /// hence no allocation, on a hot path with logging off).
+    pub fn info_with(&self, msg: impl FnOnce() -> String) {
+        if self.callback.is_some() && self.on("logEvents") {
+            self.emit(OK, "logEvents", &msg());
+        }
+    }
+
     /// A warning (category `logStatusWarning`); the current call then returns `fmi2Warning`.
     pub fn warning(&self, msg: &str) {
         self.warned.set(true);

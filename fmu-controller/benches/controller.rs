@@ -1,7 +1,8 @@
 //! One evaluation of the control law (dynamics quantities, decoupling, the three loops,
-//! assembly) at a state of the nominal closed loop, its parts, and one co-simulation step of
-//! the FMU through the same generic entry points the C export calls (set the 26 measured
-//! inputs, read the 11 commands, fmi2DoStep).
+//! assembly) at a state of the nominal closed loop, its parts, the prediction over one step,
+//! and one co-simulation step of the FMU through the same generic entry points the C export
+//! calls (set the 32 measured inputs, read the 11 commands, fmi2DoStep) in the order of each
+//! kind of master.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dynamics::spatial::{Mat3, Vec3};
@@ -38,18 +39,28 @@ fn bench(c: &mut Criterion) {
     });
     let rp = fmu_controller::reference::ReferenceParams::default();
     g.bench_function("reference (27)-(33)", |b| b.iter(|| rp.eval(black_box(3.7))));
+    let u = fmu_controller::predict::Actuation {
+        thrust: 540.0,
+        torque: Vec3::new(1.0, -2.0, 0.5),
+        tau: SVector::from_fn(|i, _| (i as f64 - 3.0) * 2.0),
+        lag: None,
+        base_torque: Vec3::zeros(),
+        residual: SVector::zeros(),
+    };
+    g.bench_function("prediction over 1 ms (one RK4 step, 4 ABA)", |b| {
+        b.iter(|| fmu_controller::predict::predict(&model, &mut data, black_box(&x), 1e-3, 1e-3, &u).unwrap())
+    });
     g.finish();
     bench_fmi(c, &x);
 }
 
+/// One co-simulation step of the controller FMU through the generic entry points, in the
+/// order of each kind of master: feedthrough (set, get, step: the law at the inputs' time),
+/// conforming Gauss-Seidel with `sampling.predict = false` (set, step, get: the same law),
+/// and Jacobi (set, step, get: the state predicted over the step, then the law).
 fn bench_fmi(c: &mut Criterion, x: &AerialManipulatorState) {
     use fmi_export::{api, Context, Instance, Logger};
     use fmu_controller::ControllerFmu;
-    let ctx = Context { instance_name: "bench".into(), resources: None };
-    let mut inst = Box::new(Instance::<ControllerFmu>::new(Logger::silent("bench"), ctx).unwrap());
-    inst.setup_experiment(None, 0.0, None).unwrap();
-    inst.enter_initialization_mode().unwrap();
-    inst.exit_initialization_mode().unwrap();
     let r = fmu_controller::vrs();
     let mut vrs = Vec::new();
     let mut vals = Vec::new();
@@ -67,22 +78,39 @@ fn bench_fmi(c: &mut Criterion, x: &AerialManipulatorState) {
     put(r.qd, &x.v.as_slice()[6..13]);
     let out_vrs: Vec<u32> = (0..1).map(|k| r.thrust + k).chain((0..3).map(|k| r.torque + k)).chain((0..7).map(|k| r.tau + k)).collect();
     let mut out = vec![0.0; out_vrs.len()];
-    let comp = Box::into_raw(inst) as *mut std::ffi::c_void;
-    let mut t = 0.0;
-    c.bench_function("controller co-simulation step (set inputs, get commands, fmi2DoStep 1 ms)", |b| {
-        b.iter(|| {
-            // SAFETY: `comp` is a live Instance<ControllerFmu>; the slices outlive the calls.
-            unsafe {
-                assert_eq!(api::set_real::<ControllerFmu>(comp, vrs.as_ptr(), vrs.len(), vals.as_ptr()), 0);
-                assert_eq!(api::get_real::<ControllerFmu>(comp, out_vrs.as_ptr(), out_vrs.len(), out.as_mut_ptr()), 0);
-                assert!(api::do_step::<ControllerFmu>(comp, black_box(t), 1e-3, 1) <= 1);
-            }
-            t += 1e-3;
-            black_box(&out);
-        })
-    });
-    // SAFETY: created above, freed once.
-    unsafe { api::free_instance::<ControllerFmu>(comp) };
+    for (label, predict, read_first) in [
+        ("controller co-simulation step, feedthrough (set inputs, get commands, fmi2DoStep 1 ms)", true, true),
+        ("controller co-simulation step, Gauss-Seidel, sampling.predict = false (set, fmi2DoStep, get)", false, false),
+        ("controller co-simulation step, Jacobi with prediction (set, fmi2DoStep, get: RK4 over the step, then the law)", true, false),
+    ] {
+        let ctx = Context { instance_name: "bench".into(), resources: None };
+        let mut inst = Box::new(Instance::<ControllerFmu>::new(Logger::silent("bench"), ctx).unwrap());
+        inst.setup_experiment(None, 0.0, None).unwrap();
+        inst.enter_initialization_mode().unwrap();
+        inst.set_boolean(&[r.predict], &[predict]).unwrap();
+        inst.exit_initialization_mode().unwrap();
+        let comp = Box::into_raw(inst) as *mut std::ffi::c_void;
+        let mut t = 0.0;
+        c.bench_function(label, |b| {
+            b.iter(|| {
+                // SAFETY: `comp` is a live Instance<ControllerFmu>; the slices outlive the calls.
+                unsafe {
+                    assert_eq!(api::set_real::<ControllerFmu>(comp, vrs.as_ptr(), vrs.len(), vals.as_ptr()), 0);
+                    if read_first {
+                        assert_eq!(api::get_real::<ControllerFmu>(comp, out_vrs.as_ptr(), out_vrs.len(), out.as_mut_ptr()), 0);
+                    }
+                    assert!(api::do_step::<ControllerFmu>(comp, black_box(t), 1e-3, 1) <= 1);
+                    if !read_first {
+                        assert!(api::get_real::<ControllerFmu>(comp, out_vrs.as_ptr(), out_vrs.len(), out.as_mut_ptr()) <= 1);
+                    }
+                }
+                t += 1e-3;
+                black_box(&out);
+            })
+        });
+        // SAFETY: created above, freed once.
+        unsafe { api::free_instance::<ControllerFmu>(comp) };
+    }
 }
 
 criterion_group!(benches, bench);

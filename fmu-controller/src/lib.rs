@@ -162,6 +162,7 @@ pub struct ControllerFmu {
     predicted: Option<Prediction>,
     /// The generalized acceleration the model lacked over the last predicted interval.
     residual: V13,
+    order: OrderDetector,
     /// Start-up: whether a valid state has arrived, steps since initialization, the start
     /// time, and whether the start state is standing in for the inputs.
     valid_seen: bool,
@@ -179,6 +180,36 @@ struct Prediction {
     dt: f64,
     from_measured: bool,
     residual: V13,
+    /// The command assumed over the interval, as a generalized force `[0, 0, f; μ; τ]`.
+    command: V13,
+    /// Whether the law was evaluated for it (else it was made only to learn the order).
+    used: bool,
+}
+
+/// Which interval a master applies the outputs to, told from the measurements: the
+/// residual of each prediction regressed on what the command change since it explains.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct OrderDetector {
+    /// Σ rᵀg and Σ gᵀg, `r` the residual, `g = M⁻¹ Δu` the acceleration of the command change.
+    rg: f64,
+    gg: f64,
+    samples: u32,
+    /// Decided: the outputs act over the step *before* the read (Gauss-Seidel, controller
+    /// first): predicting would lead by a step, so the law is evaluated at the inputs' time.
+    gauss_seidel: Option<bool>,
+}
+
+/// Samples before the order is decided (the first 20 ms at 1 ms).
+const ORDER_SAMPLES: u32 = 20;
+
+impl OrderDetector {
+    fn coefficient(&self) -> f64 {
+        if self.gg > 0.0 {
+            self.rg / self.gg
+        } else {
+            0.0
+        }
+    }
 }
 
 /// The state the law is evaluated for: where it comes from and its time.
@@ -206,7 +237,7 @@ impl ControllerFmu {
         }
         let hold = v.integer[vrs().hold_steps as usize].max(0) as u64;
         if let Some(p) = self.predicted {
-            if p.time > inputs_time && (self.valid_seen || (self.holding && self.steps <= hold)) {
+            if p.used && p.time > inputs_time && (self.valid_seen || (self.holding && self.steps <= hold)) {
                 return Ok(Base { time: p.time, x: p.x, measured: false });
             }
         }
@@ -220,9 +251,15 @@ impl ControllerFmu {
                 // model missed over that interval
                 let correct = self.ctl.as_ref().is_some_and(|c| c.params.correct_prediction);
                 match self.predicted {
-                    Some(p) if correct && p.from_measured && p.time == inputs_time => {
+                    Some(p) if p.from_measured && p.time == inputs_time => {
                         let r = predict::residual(&p.residual, &x.v, &p.x.v, p.dt);
-                        self.residual = if r.iter().all(|a| a.is_finite()) { r } else { V13::zeros() };
+                        let r = if r.iter().all(|a| a.is_finite()) { r } else { V13::zeros() };
+                        self.detect_order(v, &p, &r, log);
+                        // used only once the master is known to be Jacobi: in a Gauss-Seidel
+                        // master the residual is the command change, and feeding it back
+                        // would be unstable
+                        let jacobi = self.order.gauss_seidel == Some(false) || !v.boolean[vrs().detect_order as usize];
+                        self.residual = if correct && jacobi { r } else { V13::zeros() };
                     }
                     _ => {}
                 }
@@ -248,6 +285,62 @@ impl ControllerFmu {
                 self.holding = true;
                 Ok(Base { time: self.start_time, x: Self::start_state(), measured: false })
             }
+        }
+    }
+
+    /// The commands as output, as a generalized force `[0, 0, f; μ; τ]`.
+    fn command(v: &Values) -> V13 {
+        let r = vrs();
+        let mut u = V13::zeros();
+        u[2] = v.real[r.thrust as usize];
+        u.fixed_rows_mut::<3>(3).copy_from_slice(v.reals(r.torque, 3));
+        u.fixed_rows_mut::<7>(6).copy_from_slice(v.reals(r.tau, 7));
+        u
+    }
+
+    /// One sample of the order detector (`sampling.detectOrder`): with the residual `r` of
+    /// prediction `p` (which assumed the command held before its read) and the command the
+    /// read produced, `g = M⁻¹ (u_new − u_assumed)` is what `r` would be if the master had
+    /// applied the new command over the interval already (Gauss-Seidel, controller first).
+    /// The regression coefficient of `r` on `g` is ≈ 1 then and ≈ 0 for a Jacobi master.
+    fn detect_order(&mut self, v: &Values, p: &Prediction, r: &V13, log: &Logger) {
+        let Some(ctl) = self.ctl.as_ref() else { return };
+        if !v.boolean[vrs().detect_order as usize] || self.order.gauss_seidel.is_some() {
+            return;
+        }
+        let mut du = Self::command(v) - p.command;
+        // through the actuator model, a command change acts on thrust and body torques only
+        // by the lag's mean response over the interval
+        let lag = ctl.params.robust.lag_time_constant;
+        if lag > 0.0 && ctl.robust.applied.is_some() {
+            let phi = 1.0 - lag / p.dt * (1.0 - (-p.dt / lag).exp());
+            for k in 2..6 {
+                du[k] *= phi;
+            }
+        }
+        let Some(chol) = ctl.data().m.cholesky() else { return };
+        let g = chol.solve(&du);
+        let (rg, gg) = (r.dot(&g), g.dot(&g));
+        if !(rg.is_finite() && gg.is_finite()) {
+            return;
+        }
+        self.order.rg += rg;
+        self.order.gg += gg;
+        self.order.samples += 1;
+        if self.order.samples >= ORDER_SAMPLES && self.order.gg > 0.0 {
+            let beta = self.order.coefficient();
+            let gs = beta > 0.5;
+            self.order.gauss_seidel = Some(gs);
+            log.info_with(|| {
+                if gs {
+                    format!(
+                        "the outputs act over the step before they are read (a Gauss-Seidel master, controller first: \
+                         regression coefficient {beta:.3}): no prediction, the law is evaluated at the inputs' time"
+                    )
+                } else {
+                    format!("the outputs act over the step after they are read (a Jacobi master: regression coefficient {beta:.3}): predicting")
+                }
+            });
         }
     }
 
@@ -277,7 +370,17 @@ impl ControllerFmu {
     fn evaluate(&mut self, v: &mut Values, t: f64, inputs_time: f64, initialized: bool, log: &Logger) -> Result<(), String> {
         let base = self.base(v, inputs_time, initialized, log)?;
         let ctl = self.ctl.as_ref().expect("controller built at initialization");
-        let (t_law, x) = if ctl.params.predict && t > base.time {
+        // until the order is known (sampling.detectOrder), the law takes the prediction (right
+        // for Jacobi, a step early for Gauss-Seidel) but not its residual; with the actuator
+        // model on, whose lag inversion amplifies a step's lead into noise that hides the order,
+        // it is evaluated at the inputs' time instead (right for Gauss-Seidel, a step late for
+        // Jacobi) and the prediction is made only to learn the order
+        let detect = v.boolean[vrs().detect_order as usize];
+        let undecided = detect && self.order.gauss_seidel.is_none();
+        let lag = ctl.params.robust.lag_time_constant > 0.0;
+        let predicting = ctl.params.predict && (!detect || self.order.gauss_seidel == Some(false) || (undecided && !lag));
+        let probing = ctl.params.predict && undecided && lag && base.measured;
+        let (t_law, x) = if (predicting || probing) && t > base.time {
             self.advance_robust(base.time);
             let r = vrs();
             let (thrust, torque, tau) = (v.real[r.thrust as usize], v3(v, r.torque), V7::from_column_slice(v.reals(r.tau, 7)));
@@ -285,9 +388,20 @@ impl ControllerFmu {
             let x = ctl
                 .predict(&base.x, t - base.time, thrust, &torque, &tau, &self.residual)
                 .map_err(|e| format!("at t = {t} s (sampling.predict, from the state of t = {} s): {e}", base.time))?;
-            self.predicted =
-                Some(Prediction { time: t, x, dt: t - base.time, from_measured: base.measured, residual: self.residual });
-            (t, x)
+            self.predicted = Some(Prediction {
+                time: t,
+                x,
+                dt: t - base.time,
+                from_measured: base.measured,
+                residual: self.residual,
+                command: Self::command(v),
+                used: predicting,
+            });
+            if predicting {
+                (t, x)
+            } else {
+                (base.time, base.x)
+            }
         } else {
             (base.time, base.x)
         };
@@ -311,6 +425,8 @@ impl ControllerFmu {
         v.real[r.law_time as usize] = t_law;
         v.real[r.horizon as usize] = t_law - base.time;
         v.boolean[r.flag_startup_hold as usize] = self.holding;
+        v.real[r.order_coefficient as usize] = self.order.coefficient();
+        v.boolean[r.flag_predicting as usize] = predicting;
         Ok(())
     }
 
@@ -332,6 +448,7 @@ impl ControllerFmu {
         self.robust_time = None;
         self.predicted = None;
         self.residual = V13::zeros();
+        self.order = OrderDetector::default();
         self.valid_seen = false;
         self.steps = 0;
         self.start_time = t0;
@@ -360,6 +477,7 @@ impl FmuModel for ControllerFmu {
             robust_time: None,
             predicted: None,
             residual: V13::zeros(),
+            order: OrderDetector::default(),
             valid_seen: false,
             steps: 0,
             start_time: 0.0,
@@ -414,6 +532,8 @@ impl FmuModel for ControllerFmu {
             dt: 0.0,
             from_measured: false,
             residual: V13::zeros(),
+            command: V13::zeros(),
+            used: false,
         });
         w.u8(self.predicted.is_some() as u8);
         w.f64(p.time);
@@ -424,7 +544,17 @@ impl FmuModel for ControllerFmu {
         w.f64(p.dt);
         w.u8(p.from_measured as u8);
         w.f64s(p.residual.as_slice());
+        w.f64s(p.command.as_slice());
+        w.u8(p.used as u8);
         w.f64s(self.residual.as_slice());
+        w.f64(self.order.rg);
+        w.f64(self.order.gg);
+        w.f64(self.order.samples as f64);
+        w.u8(match self.order.gauss_seidel {
+            None => 0,
+            Some(false) => 1,
+            Some(true) => 2,
+        });
         w.u8(self.valid_seen as u8);
         w.f64(self.steps as f64);
         w.f64(self.start_time);
@@ -462,8 +592,19 @@ impl FmuModel for ControllerFmu {
         let from_measured = r.u8()? != 0;
         let mut residual = V13::zeros();
         r.f64s(residual.as_mut_slice())?;
-        self.predicted = has_pred.then_some(Prediction { time, x, dt, from_measured, residual });
+        let mut command = V13::zeros();
+        r.f64s(command.as_mut_slice())?;
+        let used = r.u8()? != 0;
+        self.predicted = has_pred.then_some(Prediction { time, x, dt, from_measured, residual, command, used });
         r.f64s(self.residual.as_mut_slice())?;
+        self.order.rg = r.f64()?;
+        self.order.gg = r.f64()?;
+        self.order.samples = r.f64()? as u32;
+        self.order.gauss_seidel = match r.u8()? {
+            0 => None,
+            1 => Some(false),
+            _ => Some(true),
+        };
         self.valid_seen = r.u8()? != 0;
         self.steps = r.f64()? as u64;
         self.start_time = r.f64()?;

@@ -46,6 +46,7 @@ pub struct Vrs {
     pub predict: Vr,
     pub predict_max_step: Vr,
     pub correct_prediction: Vr,
+    pub detect_order: Vr,
     pub hold_steps: Vr,
     // outputs
     pub thrust: Vr,
@@ -74,6 +75,8 @@ pub struct Vrs {
     pub law_time: Vr,
     pub horizon: Vr,
     pub flag_startup_hold: Vr,
+    pub order_coefficient: Vr,
+    pub flag_predicting: Vr,
 }
 
 const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -145,6 +148,11 @@ pub fn table() -> (Table, Vrs) {
         "Add to each prediction what the last one missed: the measured minus the predicted velocity over its interval, a \
          generalized acceleration of the unmodelled forces (external wrenches, actuator lag, gyroscope), one interval old",
     ));
+    let detect_order = t.add(Var::boolean("sampling.detectOrder").parameter().start_bool(true).describe(
+        "Tell from the first 20 predictions whether the master applies the outputs over the step after the read (Jacobi: \
+         keep predicting) or over the step before it (Gauss-Seidel, controller first: stop predicting, evaluate at the \
+         inputs' time): the residual of each prediction regressed on the acceleration of the command change",
+    ));
     let hold_steps = t.add(
         Var::integer("startup.holdSteps")
             .parameter()
@@ -189,6 +197,12 @@ pub fn table() -> (Table, Vrs) {
     let law_time = t.add(out("sampling.lawTime", "s", "Time of the state and reference the outputs were evaluated for"));
     let horizon = t.add(out("sampling.predictionHorizon", "s", "How far the measured state was predicted (0: used as it is)"));
     let flag_startup_hold = t.add(flag("flag.startupHold", "The inputs are not yet a valid state: the start state stands in (startup.holdSteps)"));
+    let order_coefficient = t.add(out(
+        "sampling.orderCoefficient",
+        "1",
+        "Regression coefficient of the prediction residual on the command change: about 0 for a Jacobi master, 1 for Gauss-Seidel",
+    ));
+    let flag_predicting = t.add(flag("flag.predicting", "Outputs read after a step are the law for the predicted state"));
     let vrs = Vrs {
         base_position,
         base_r,
@@ -247,10 +261,13 @@ pub fn table() -> (Table, Vrs) {
         predict,
         predict_max_step,
         correct_prediction,
+        detect_order,
         hold_steps,
         law_time,
         horizon,
         flag_startup_hold,
+        order_coefficient,
+        flag_predicting,
     };
     (t, vrs)
 }

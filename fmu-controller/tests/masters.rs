@@ -39,9 +39,10 @@ fn jacobi_with_prediction_is_the_feedthrough_loop() {
 #[test]
 fn gauss_seidel_with_prediction_leads_by_a_step() {
     // predicting in a master that applies the outputs over the step just taken acts one
-    // step early: sampling.predict = false is the setting for such masters
+    // step early (with the order detection off): sampling.predict = false is the setting
+    let c = fmu_controller::vrs();
     let ft = run(Master::Feedthrough, true);
-    let gs = run(Master::GaussSeidel, true);
+    let gs = Loop::configured(Master::GaussSeidel, H, &[(c.detect_order, false), (c.correct_prediction, false)], &[]).run(STEPS);
     assert!(max_diff(&ft, &gs) > 1e-5);
 }
 
@@ -52,7 +53,8 @@ fn the_prediction_learns_what_the_model_lacks() {
     let (p, c) = (fmu_plant::vrs(), fmu_controller::vrs());
     let push = [(p.ee_force, 15.0), (p.ee_force + 1, -10.0), (p.base_force + 2, 30.0)];
     let run = |master, correct| {
-        Loop::configured(master, H, &[(c.predict, true), (c.correct_prediction, correct)], &push).run(STEPS)
+        // (the master declared Jacobi: the residual is used from the first step)
+        Loop::configured(master, H, &[(c.predict, true), (c.correct_prediction, correct), (c.detect_order, false)], &push).run(STEPS)
     };
     let ft = run(Master::Feedthrough, true);
     let (with, without) = (max_diff(&ft, &run(Master::Jacobi, true)), max_diff(&ft, &run(Master::Jacobi, false)));
@@ -85,4 +87,31 @@ fn fmu_states_restore_the_prediction() {
         l.ee.clone()
     }).collect();
     assert_eq!(first, again);
+}
+
+#[test]
+fn the_controller_tells_gauss_seidel_from_jacobi() {
+    // with default parameters: the first 20 predictions tell which interval the master
+    // applies the outputs to; a Gauss-Seidel master then gets the law at the inputs' time
+    let (p, c) = (fmu_plant::vrs(), fmu_controller::vrs());
+    let push = [(p.ee_force, 15.0), (p.ee_force + 1, -10.0), (p.base_force + 2, 30.0)];
+    for wrench in [&[][..], &push[..]] {
+        let ft = Loop::configured(Master::Feedthrough, H, &[], wrench).run(STEPS);
+        for (master, expected) in [(Master::GaussSeidel, 1.0), (Master::Jacobi, 0.0)] {
+            let mut l = Loop::configured(master, H, &[], wrench);
+            let ee = l.run(STEPS);
+            let beta = l.controller_real(c.order_coefficient);
+            assert!((beta - expected).abs() < 0.1, "{master:?}: regression coefficient {beta}");
+            let predicting = {
+                let mut b = [false];
+                cosim::inst::<fmu_controller::ControllerFmu>(l.ctl).get_boolean(&[c.flag_predicting], &mut b).unwrap();
+                b[0]
+            };
+            assert_eq!(predicting, master == Master::Jacobi);
+            // the last half second: the loops have met again (GS: after a 20 ms lead)
+            let tail = STEPS - 500;
+            let d = max_diff(&ft[tail..], &ee[tail..]);
+            assert!(d < 5e-5, "{master:?}, wrench {}: {d:e} m from feedthrough", !wrench.is_empty());
+        }
+    }
 }

@@ -1,7 +1,8 @@
-"""Command line: `python -m amfmu run [all | SCENARIO ...]`, `list`, `bench`."""
+"""Command line: `python -m amfmu run [all | SCENARIO ...]`, `masters`, `list`, `bench`."""
 import argparse
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -135,6 +136,55 @@ def cmd_run(args):
     return 1 if failed else 0
 
 
+# the harness's masters, each with the controller setting it needs (README)
+MASTER_RUNS = [("feedthrough", {}), ("gs", {"sampling.predict": False}), ("jacobi", {})]
+MASTER_SCENARIOS = ["nominal", "disturbances", "disturbed-robust"]
+
+
+def cmd_masters(args):
+    """Every scenario through every master of the harness (and, for nominal, the SSP system
+    through libcosim, ecos and FMPy's simulate_ssp): EE error max and RMS, a markdown table."""
+    from . import engines, ssp
+
+    names = args.scenarios or MASTER_SCENARIOS
+    rows = []
+    for name in names:
+        for master, params in MASTER_RUNS:
+            sc = scenario.load(name)
+            sc.controller.update(params)
+            s = metrics.summary(cosim.run(sc, fmu_dir=args.fmu_dir, master=master))
+            label = master + "".join(f", {k} = {str(v).lower()}" for k, v in params.items())
+            rows.append({"scenario": name, "master": label, "diverged": s["diverged"],
+                         "ee_position_error_max_m": s["ee_position_error_max_m"], "ee_position_error_rms_m": s["ee_position_error_rms_m"]})
+            print(f"  {name} / {label}: EE max {fmt(s['ee_position_error_max_m'])} m", flush=True)
+    if "nominal" in names and not args.no_engines:
+        with tempfile.TemporaryDirectory() as d:
+            path = ssp.write_ssp(Path(d) / "nominal.ssp", args.fmu_dir)
+            for engine in engines.ENGINES:
+                try:
+                    r = engines.run(engine, path, isolated=True)
+                    row = {"scenario": "nominal", "master": f"{engine} (SSP)", "diverged": not r.completed,
+                           "ee_position_error_max_m": r.ee_error_max_m if r.completed else None, "ee_position_error_rms_m": None,
+                           "error": r.error or None}
+                except engines.EngineUnavailable as e:
+                    row = {"scenario": "nominal", "master": f"{engine} (SSP)", "diverged": None, "ee_position_error_max_m": None,
+                           "ee_position_error_rms_m": None, "error": f"unavailable: {e}"}
+                rows.append(row)
+                print(f"  nominal / {row['master']}: EE max {fmt(row['ee_position_error_max_m'])} m {row.get('error') or ''}", flush=True)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "masters.json").write_text(json.dumps(rows, indent=2))
+    mm = lambda v: "-" if v is None else f"{1e3 * v:.3g} mm"  # noqa: E731
+    lines = ["| scenario | master | EE max [2, 20] s (outside the windows) | EE RMS |", "|---|---|---|---|"]
+    for r in rows:
+        state = "diverged" if r["diverged"] else mm(r["ee_position_error_max_m"])
+        lines.append(f"| {r['scenario']} | {r['master']} | {state} | {mm(r['ee_position_error_rms_m'])} |")
+    print("\n".join(lines))
+    print(f"\n(also in {out / 'masters.json'})")
+    bad = [r for r in rows if r["diverged"]]
+    return 1 if bad else 0
+
+
 def cmd_bench(args):
     sc = scenario.load("nominal")
     res = cosim.run(sc, fmu_dir=args.fmu_dir)
@@ -160,6 +210,10 @@ def main(argv=None):
                    help="set a controller parameter (repeatable), e.g. sampling.predict=false")
     r.add_argument("--plant", action="append", metavar="NAME=VALUE", help="set a plant parameter (repeatable)")
     r.add_argument("--strict", action="store_true", help="stop on any status other than fmi2OK (as PyFMI's master does)")
+    m = sub.add_parser("masters", help="scenarios x masters (and nominal in libcosim, ecos, FMPy-SSP): EE errors as a table")
+    m.add_argument("scenarios", nargs="*", help=f"default: {' '.join(MASTER_SCENARIOS)}")
+    m.add_argument("--out", default=str(ROOT / "results"))
+    m.add_argument("--no-engines", action="store_true", help="only the harness's masters")
     sub.add_parser("list", help="list the scenarios")
     sub.add_parser("bench", help="wall time of the 20 s nominal scenario and the share inside the FMUs")
     args = ap.parse_args(argv)
@@ -170,6 +224,8 @@ def main(argv=None):
             return 0
         if args.cmd == "bench":
             return cmd_bench(args)
+        if args.cmd == "masters":
+            return cmd_masters(args)
         return cmd_run(args)
     except HarnessError as e:
         print(f"error: {e}", file=sys.stderr)

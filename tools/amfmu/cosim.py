@@ -206,9 +206,16 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="
         except HarnessError as err:
             diverged, reason = True, str(err)
         wall = time.perf_counter() - t0
+        # how the controller read the master: predicting (Jacobi) or not, and the evidence
+        try:
+            order = float(ctl.reals(["sampling.orderCoefficient"]).get()[0])
+            predicting = bool(ctl.slave.getBoolean([ctl.vr("flag.predicting")])[0])
+        except Exception:  # an instance in the error state
+            order, predicting = None, None
         res = Result(scenario, data[:k_done + 1], diverged, reason, wall, plant.time_in_fmu + ctl.time_in_fmu, plant.warnings(), limits)
         res.master = master
         res.law_time_offset = law_time_offset
+        res.controller_order = {"predicting": predicting, "order_coefficient": order}
         return res
     finally:
         plant.close()

@@ -33,6 +33,8 @@ def summary(res: Result) -> dict:
         "master": getattr(res, "master", "feedthrough"),
         # the controller's outputs of each row belong to that row's time (sampling.lawTime)
         "controller_law_time_offset_max_s": float(getattr(res, "law_time_offset", 0.0)),
+        # whether the controller predicted (it tells Jacobi from Gauss-Seidel: sampling.detectOrder)
+        "controller_sampling": getattr(res, "controller_order", None),
         "diverged": bool(res.diverged),
         "divergence": res.reason or None,
         "t_end": float(t[-1]),

@@ -188,3 +188,13 @@ impl Drop for Loop {
         }
     }
 }
+
+impl Loop {
+    /// A Real of the controller, read now.
+    pub fn controller_real(&mut self, vr: u32) -> f64 {
+        let mut x = [0.0];
+        // SAFETY: live instance of the right type.
+        unsafe { assert!(api::get_real::<ControllerFmu>(self.ctl, &vr, 1, x.as_mut_ptr()) <= 1) };
+        x[0]
+    }
+}

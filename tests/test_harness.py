@@ -145,13 +145,14 @@ def test_nominal_tracks_in_every_master(fmu_dir, master, controller):
         assert not sampling["predicting"] and abs(sampling["order_coefficient"] - 1.0) < 0.1, sampling
 
 
-def test_without_the_order_detection_a_gauss_seidel_master_needs_predict_off(fmu_dir):
-    # predicting in a master that applies the outputs over the step just taken acts a step
-    # early: the detection (or sampling.predict = false) is what makes such a master right
+def test_without_the_order_detection_a_gauss_seidel_master_is_unstable(fmu_dir):
+    # in a master that applies the outputs over the step just taken, the prediction's
+    # residual is the command change itself, and feeding it back diverges: the detection
+    # (or sampling.predict = false) is what makes such a master right
     sc = scenario.load("nominal")
-    sc.controller.update({"sampling.detectOrder": False, "sampling.correctPrediction": False})
+    sc.controller.update({"sampling.detectOrder": False})
     s = metrics.summary(cosim.run(sc, fmu_dir=fmu_dir, master="gs"))
-    assert s["ee_position_error_max_m"] > 3 * NOMINAL_EE_MAX_M
+    assert s["diverged"], s["ee_position_error_max_m"]
 
 
 @pytest.mark.parametrize("name", ["disturbances", "disturbed-robust"])
@@ -180,3 +181,11 @@ def test_a_master_that_stops_on_any_warning_runs_the_nominal_loop(fmu_dir):
 def test_unknown_master_is_a_clear_error(fmu_dir):
     with pytest.raises(HarnessError, match="unknown master 'seidel'"):
         cosim.run(scenario.load("nominal"), fmu_dir=fmu_dir, master="seidel")
+
+
+def test_the_masters_table(fmu_dir, tmp_path, capsys):
+    assert cli.main(["--fmu-dir", str(fmu_dir), "masters", "nominal", "--no-engines", "--out", str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "masters.json").read_text())
+    assert [r["master"] for r in rows] == ["feedthrough", "gs", "gs, sampling.predict = false", "jacobi"]
+    assert all(r["ee_position_error_max_m"] <= NOMINAL_EE_MAX_M for r in rows), rows
+    assert "| nominal | jacobi |" in capsys.readouterr().out

@@ -1,10 +1,17 @@
 #!/usr/bin/env bash
 # The main job: set up, build both FMUs into target/fmu/, run the paper's scenarios
-# (results/<scenario>/: timeseries.csv, summary.json, Figs 3-6) and print one table.
+# (results/<scenario>/: timeseries.csv, summary.json, Figs 3-6) and print one table; then the
+# scenarios under every kind of master (results/masters.json).
 # Exits non-zero when a check of `nominal` or `disturbances` fails.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 source tools/setup.sh
 cargo run --release -q -p fmu-packager
-PYTHONPATH="$ROOT/tools" python -m amfmu run all "$@"
+status=0
+PYTHONPATH="$ROOT/tools" python -m amfmu run all "$@" || status=$?
+# the same FMUs in every kind of master (and in libcosim, ecos, FMPy-SSP): results/masters.json
+echo
+echo "== every master =="
+PYTHONPATH="$ROOT/tools" python -m amfmu masters || status=$?
+exit $status

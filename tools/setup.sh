@@ -4,10 +4,14 @@
 #  - libclang for bindgen (fmi-sys, fmi) from the PyPI `libclang` wheel in that venv, with
 #    gcc's builtin headers, written to .cargo/config.toml so that plain `cargo` works too;
 #  - Debian's libtbb12 for ecospy (apt-get when run as root, else the command to run).
-# Needs only a Rust toolchain and Python 3 (>= 3.10) on the machine.
+# Needs only a Rust toolchain and Python 3 (>= 3.11: tomllib, libcosimpy) on the machine.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PY="${PYTHON:-python3}"
+if ! "$PY" -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null; then
+  echo "setup: $PY is not Python >= 3.11 (the harness needs tomllib; libcosimpy has no older wheels): set PYTHON=python3.11" >&2
+  exit 1
+fi
 VENV="$ROOT/.venv"
 STAMP="$VENV/.requirements.sha256"
 want="$(sha256sum "$ROOT/requirements.txt" | cut -d' ' -f1)"

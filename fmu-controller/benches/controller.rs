@@ -87,7 +87,9 @@ fn bench_fmi(c: &mut Criterion, x: &AerialManipulatorState) {
         let mut inst = Box::new(Instance::<ControllerFmu>::new(Logger::silent("bench"), ctx).unwrap());
         inst.setup_experiment(None, 0.0, None).unwrap();
         inst.enter_initialization_mode().unwrap();
-        inst.set_boolean(&[r.predict], &[predict]).unwrap();
+        // (the bench's inputs do not evolve: no master's order can be told from them, so the
+        // prediction is declared rather than detected)
+        inst.set_boolean(&[r.predict, r.detect_order], &[predict, false]).unwrap();
         inst.exit_initialization_mode().unwrap();
         let comp = Box::into_raw(inst) as *mut std::ffi::c_void;
         let mut t = 0.0;

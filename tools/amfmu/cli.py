@@ -137,7 +137,7 @@ def cmd_run(args):
 
 
 # the harness's masters, each with the controller setting it needs (README)
-MASTER_RUNS = [("feedthrough", {}), ("gs", {"sampling.predict": False}), ("jacobi", {})]
+MASTER_RUNS = [("feedthrough", {}), ("gs", {}), ("gs", {"sampling.predict": False}), ("jacobi", {})]
 MASTER_SCENARIOS = ["nominal", "disturbances", "disturbed-robust"]
 
 
@@ -187,9 +187,9 @@ def cmd_masters(args):
 
 def cmd_bench(args):
     sc = scenario.load("nominal")
-    res = cosim.run(sc, fmu_dir=args.fmu_dir)
+    res = cosim.run(sc, fmu_dir=args.fmu_dir, master=args.master)
     sim = res.col("t")[-1]
-    print(f"nominal {sim:.1f} s: wall {res.wall_time:.3f} s, real-time factor {sim / res.wall_time:.1f}x, "
+    print(f"nominal {sim:.1f} s ({args.master}): wall {res.wall_time:.3f} s, real-time factor {sim / res.wall_time:.1f}x, "
           f"inside the FMUs {res.time_in_fmus:.3f} s ({100 * res.time_in_fmus / res.wall_time:.0f} %), "
           f"{1e6 * res.wall_time / len(res.data):.1f} us per communication step")
     return 0
@@ -215,7 +215,8 @@ def main(argv=None):
     m.add_argument("--out", default=str(ROOT / "results"))
     m.add_argument("--no-engines", action="store_true", help="only the harness's masters")
     sub.add_parser("list", help="list the scenarios")
-    sub.add_parser("bench", help="wall time of the 20 s nominal scenario and the share inside the FMUs")
+    b = sub.add_parser("bench", help="wall time of the 20 s nominal scenario and the share inside the FMUs")
+    b.add_argument("--master", choices=cosim.MASTERS, default="feedthrough")
     args = ap.parse_args(argv)
     try:
         if args.cmd == "list":

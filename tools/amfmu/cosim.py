@@ -131,10 +131,11 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="
         c_com_ref = span(c_names, "ref.com.position[1]", 3)
         c_law_time = len(c_names)
         nc = len(COMMANDS)
-        # initial exchange in initialization mode: plant state -> controller -> commands
-        s = state_out.get().copy()
+        # initial exchange in initialization mode: plant state -> controller -> commands (each
+        # block reads into a buffer of its own, which only its next get overwrites)
+        s = state_out.get()
         ctl_in.set(s[:ns])
-        c = ctl_out.get().copy()
+        c = ctl_out.get()
         plant.exit_initialization()
         ctl.exit_initialization()
         diverged, reason = False, ""
@@ -157,16 +158,16 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="
                 last = k == n
                 # the plant's state at t (s) and the controller's outputs for [t, t + h] (c)
                 if master == "feedthrough":
-                    s = state_out.get().copy()
+                    s = state_out.get()
                     if not np.all(np.isfinite(s)):
                         diverged, reason = True, f"non-finite plant state at t = {t:.3f} s"
                         break
                     ctl_in.set(s[:ns])
-                    c = ctl_out.get().copy()
+                    c = ctl_out.get()
                 elif master == "gs":
                     # the controller's inputs hold s since the last step (or initialization)
                     ctl.do_step(t, scenario.dt)
-                    c = ctl_out.get().copy()
+                    c = ctl_out.get()
                 # jacobi: s and c were both read after the last step (or in initialization)
                 cmd = c[:nc].copy()
                 applied = cmd.copy()
@@ -190,14 +191,14 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="
                     plant.do_step(t, scenario.dt)
                 elif master == "gs":
                     plant.do_step(t, scenario.dt)
-                    s = state_out.get().copy()
+                    s = state_out.get()
                     ctl_in.set(s[:ns])
                 else:
                     ctl_in.set(s[:ns])
                     ctl.do_step(t, scenario.dt)
                     plant.do_step(t, scenario.dt)
-                    s = state_out.get().copy()
-                    c = ctl_out.get().copy()
+                    s = state_out.get()
+                    c = ctl_out.get()
                 if master != "feedthrough" and not np.all(np.isfinite(s)):
                     diverged, reason = True, f"non-finite plant state at t = {t + scenario.dt:.3f} s"
                     break

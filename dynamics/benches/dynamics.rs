@@ -51,15 +51,9 @@ fn bench(c: &mut Criterion) {
             center_of_mass(&model, &mut data);
         })
     });
-    g.bench_function("forward_dynamics", |b| {
-        b.iter(|| forward_dynamics(&model, &mut data, black_box(&x), black_box(&tau), &[]).unwrap())
-    });
-    g.bench_function("aba (forward dynamics)", |b| {
-        b.iter(|| aba(&model, &mut data, black_box(&x), black_box(&tau), &[]).unwrap())
-    });
-    g.bench_function("rk4_step (4 x aba)", |b| {
-        b.iter(|| rk4_step(black_box(&x), 1e-3, |s| aba(&model, &mut data, s, &tau, &[])).unwrap())
-    });
+    g.bench_function("forward_dynamics", |b| b.iter(|| forward_dynamics(&model, &mut data, black_box(&x), black_box(&tau), &[]).unwrap()));
+    g.bench_function("aba (forward dynamics)", |b| b.iter(|| aba(&model, &mut data, black_box(&x), black_box(&tau), &[]).unwrap()));
+    g.bench_function("rk4_step (4 x aba)", |b| b.iter(|| rk4_step(black_box(&x), 1e-3, |s| aba(&model, &mut data, s, &tau, &[])).unwrap()));
     g.finish();
 }
 

@@ -2,7 +2,7 @@
 
 use crate::crba::crba;
 use crate::data::Data;
-use crate::kinematics::{body_placement, forward_kinematics, for_each_support_col};
+use crate::kinematics::{body_placement, for_each_support_col, forward_kinematics};
 use crate::model::{BodyRef, Model};
 use crate::rnea::nonlinear_effects;
 use crate::spatial::{join, Vec3};
@@ -27,24 +27,14 @@ impl Wrench {
 }
 
 /// `τ += J_pᵀ f + J_ωᵀ m` for a wrench (needs forward_kinematics).
-pub fn add_wrench<const N: usize, const NV: usize>(
-    model: &Model<N, NV>,
-    data: &Data<N, NV>,
-    w: &Wrench,
-    tau: &mut SVector<f64, NV>,
-) {
+pub fn add_wrench<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &Data<N, NV>, w: &Wrench, tau: &mut SVector<f64, NV>) {
     // the same wrench as a world spatial force about the origin
     let f = w.to_body_force().f;
     for_each_support_col(model, w.body, |k| tau[k] += data.s(k).dot(&f));
 }
 
 /// A wrench at the end-effector point (needs forward_kinematics).
-pub fn ee_wrench<const N: usize, const NV: usize>(
-    model: &Model<N, NV>,
-    data: &Data<N, NV>,
-    force: Vec3,
-    moment: Vec3,
-) -> Wrench {
+pub fn ee_wrench<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &Data<N, NV>, force: Vec3, moment: Vec3) -> Wrench {
     let fr = &model.frames[model.ee];
     let (rk, pk) = body_placement(data, fr.body);
     Wrench { body: fr.body, point: pk + rk * fr.p, force, moment }

@@ -7,30 +7,17 @@ use crate::spatial::{hat, join, motion_cross, spatial_inertia, Mat3, Vec3, Vec6}
 use crate::state::State;
 
 /// Fills `base_r`, `base_p`, `r`, `p`, `ov_base`, `ov`, `j`, `dj`, `y_base`, `y`.
-pub fn forward_kinematics<const N: usize, const NV: usize>(
-    model: &Model<N, NV>,
-    data: &mut Data<N, NV>,
-    x: &State<N, NV>,
-) {
+pub fn forward_kinematics<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mut Data<N, NV>, x: &State<N, NV>) {
     kinematics(model, data, x, true)
 }
 
 /// [`forward_kinematics`] without `dj` (what the articulated-body algorithm needs).
-pub fn forward_kinematics_no_derivatives<const N: usize, const NV: usize>(
-    model: &Model<N, NV>,
-    data: &mut Data<N, NV>,
-    x: &State<N, NV>,
-) {
+pub fn forward_kinematics_no_derivatives<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mut Data<N, NV>, x: &State<N, NV>) {
     kinematics(model, data, x, false)
 }
 
 #[inline(always)]
-fn kinematics<const N: usize, const NV: usize>(
-    model: &Model<N, NV>,
-    data: &mut Data<N, NV>,
-    x: &State<N, NV>,
-    derivatives: bool,
-) {
+fn kinematics<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mut Data<N, NV>, x: &State<N, NV>, derivatives: bool) {
     let (rb, pb) = (x.r, x.p);
     data.v = x.v;
     data.base_r = rb;
@@ -120,11 +107,7 @@ pub fn body_velocity<const N: usize, const NV: usize>(data: &Data<N, NV>, body: 
 /// Calls `f(col)` for every velocity index that moves `body`: the six base columns, then
 /// the joints supporting it.
 #[inline]
-pub fn for_each_support_col<const N: usize, const NV: usize>(
-    model: &Model<N, NV>,
-    body: BodyRef,
-    mut f: impl FnMut(usize),
-) {
+pub fn for_each_support_col<const N: usize, const NV: usize>(model: &Model<N, NV>, body: BodyRef, mut f: impl FnMut(usize)) {
     for k in 0..6 {
         f(k);
     }

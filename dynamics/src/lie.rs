@@ -31,11 +31,7 @@ pub fn orthonormalize(r: &Mat3) -> Mat3 {
 
 /// `x ⊕ (dt · dv)`: base pose times `exp6(dt · [v_b; ω_b])`, joints `q + dt · q̇`,
 /// velocity unchanged. `dv` is the tangent direction (usually the state's own velocity).
-pub fn integrate<const N: usize, const NV: usize>(
-    s: &State<N, NV>,
-    dv: &SVector<f64, NV>,
-    dt: f64,
-) -> State<N, NV> {
+pub fn integrate<const N: usize, const NV: usize>(s: &State<N, NV>, dv: &SVector<f64, NV>, dt: f64) -> State<N, NV> {
     let v = Vec3::new(dv[0], dv[1], dv[2]) * dt;
     let w = Vec3::new(dv[3], dv[4], dv[5]) * dt;
     let (e, vj) = so3_exp_and_v(&w);

@@ -40,8 +40,7 @@ impl Inertial {
         let c2 = p + r * other.com;
         let c = (self.com * self.mass + c2 * other.mass) / m;
         let shift = |mass: f64, d: Vec3| (Mat3::identity() * d.norm_squared() - d * d.transpose()) * mass;
-        let i = self.inertia + shift(self.mass, self.com - c) + r * other.inertia * r.transpose()
-            + shift(other.mass, c2 - c);
+        let i = self.inertia + shift(self.mass, self.com - c) + r * other.inertia * r.transpose() + shift(other.mass, c2 - c);
         *self = Inertial { mass: m, com: c, inertia: i };
     }
 }
@@ -141,19 +140,7 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
             subtree_end[j] = e;
         }
         let total_mass = base.mass + bodies.iter().map(|b| b.inertial.mass).sum::<f64>();
-        Model {
-            name,
-            base_name,
-            base,
-            bodies,
-            frames,
-            ee,
-            armature,
-            gravity: STANDARD_GRAVITY,
-            total_mass,
-            support,
-            subtree_end,
-        }
+        Model { name, base_name, base, bodies, frames, ee, armature, gravity: STANDARD_GRAVITY, total_mass, support, subtree_end }
     }
 
     /// Frame index by name.

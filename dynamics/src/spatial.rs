@@ -20,11 +20,7 @@ pub fn hat(a: &Vec3) -> Mat3 {
 /// Inverse of [`hat`] (the skew-symmetric part is used).
 #[inline]
 pub fn vee(m: &Mat3) -> Vec3 {
-    Vec3::new(
-        0.5 * (m[(2, 1)] - m[(1, 2)]),
-        0.5 * (m[(0, 2)] - m[(2, 0)]),
-        0.5 * (m[(1, 0)] - m[(0, 1)]),
-    )
+    Vec3::new(0.5 * (m[(2, 1)] - m[(1, 2)]), 0.5 * (m[(0, 2)] - m[(2, 0)]), 0.5 * (m[(1, 0)] - m[(0, 1)]))
 }
 
 #[inline]

@@ -13,13 +13,25 @@ pub enum ModelError {
     Parse(String),
     Structure(String),
     /// A link's mass is negative or not finite.
-    Mass { link: String, mass: f64 },
+    Mass {
+        link: String,
+        mass: f64,
+    },
     /// A link's inertia is not symmetric positive definite (or violates the triangle inequality).
-    Inertia { link: String, why: String },
+    Inertia {
+        link: String,
+        why: String,
+    },
     /// The joint count differs from the one the model is compiled for.
-    Dofs { expected: usize, found: usize },
+    Dofs {
+        expected: usize,
+        found: usize,
+    },
     UnknownFrame(String),
-    Armature { joint: String, value: f64 },
+    Armature {
+        joint: String,
+        value: f64,
+    },
 }
 
 impl fmt::Display for ModelError {
@@ -96,11 +108,7 @@ fn inertial_of(link: &urdf_rs::Link) -> Result<Inertial, ModelError> {
 
 impl<const N: usize, const NV: usize> Model<N, NV> {
     /// Reads a URDF file; see [`Model::from_urdf_str`].
-    pub fn from_urdf_file(
-        path: &std::path::Path,
-        ee_frame: &str,
-        armature: &SVector<f64, N>,
-    ) -> Result<Self, ModelError> {
+    pub fn from_urdf_file(path: &std::path::Path, ee_frame: &str, armature: &SVector<f64, N>) -> Result<Self, ModelError> {
         let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io(format!("{}: {e}", path.display())))?;
         Self::from_urdf_str(&text, ee_frame, armature)
     }
@@ -117,11 +125,7 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
                 }
             }
         }
-        let roots: Vec<&urdf_rs::Link> = robot
-            .links
-            .iter()
-            .filter(|l| !robot.joints.iter().any(|j| j.child.link == l.name))
-            .collect();
+        let roots: Vec<&urdf_rs::Link> = robot.links.iter().filter(|l| !robot.joints.iter().any(|j| j.child.link == l.name)).collect();
         if roots.len() != 1 {
             return Err(ModelError::Structure(format!("expected exactly one root link, found {}", roots.len())));
         }
@@ -132,9 +136,7 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
         // Depth-first traversal of pending joints: (joint, body of its parent link, pose of
         // the parent link in that body). A body is created when its joint is popped, so
         // bodies come out in preorder and every subtree is a contiguous index range.
-        let joints_of = |link: &str| -> Vec<&urdf_rs::Joint> {
-            robot.joints.iter().filter(|j| j.parent.link == link).rev().collect()
-        };
+        let joints_of = |link: &str| -> Vec<&urdf_rs::Joint> { robot.joints.iter().filter(|j| j.parent.link == link).rev().collect() };
         let mut stack: Vec<(&urdf_rs::Joint, BodyRef, Mat3, Vec3)> =
             joints_of(&root.name).into_iter().map(|j| (j, BodyRef::Base, Mat3::identity(), Vec3::zeros())).collect();
         let mut visited = 1usize;
@@ -161,11 +163,7 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
                     if !(axis.norm() > 1e-12) {
                         return Err(ModelError::Structure(format!("joint '{}' has a zero axis", j.name)));
                     }
-                    let kind = if j.joint_type == urdf_rs::JointType::Prismatic {
-                        JointKind::Prismatic
-                    } else {
-                        JointKind::Revolute
-                    };
+                    let kind = if j.joint_type == urdf_rs::JointType::Prismatic { JointKind::Prismatic } else { JointKind::Revolute };
                     let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
                         (f64::NEG_INFINITY, f64::INFINITY)
                     } else {
@@ -217,10 +215,7 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
                 return Err(ModelError::Armature { joint: b.joint_name.clone(), value: a });
             }
         }
-        let ee = frames
-            .iter()
-            .position(|f| f.name == ee_frame)
-            .ok_or_else(|| ModelError::UnknownFrame(ee_frame.to_string()))?;
+        let ee = frames.iter().position(|f| f.name == ee_frame).ok_or_else(|| ModelError::UnknownFrame(ee_frame.to_string()))?;
         let total: f64 = base.mass + bodies.iter().map(|b| b.inertial.mass).sum::<f64>();
         if !(total > 0.0) {
             return Err(ModelError::Mass { link: root.name.clone(), mass: total });

@@ -425,7 +425,12 @@ pub unsafe fn serialize_fmu_state<M: FmuModel>(c: fmi2Component, state: fmi2FMUs
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn deserialize_fmu_state<M: FmuModel>(c: fmi2Component, buf: *const fmi2Byte, size: usize, state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe fn deserialize_fmu_state<M: FmuModel>(
+    c: fmi2Component,
+    buf: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
     const F: &str = "fmi2DeSerializeFMUstate";
     with::<M>(c, F, |i| {
         i.expect(F, &[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated])?;

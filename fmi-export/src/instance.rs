@@ -105,10 +105,7 @@ impl<M: FmuModel> Instance<M> {
     }
 
     fn var(&self, func: &str, vr: Vr, ty: VarType) -> Result<&'static Variable, String> {
-        let v = M::description()
-            .table
-            .get(vr)
-            .ok_or_else(|| format!("{func}: unknown value reference {vr}"))?;
+        let v = M::description().table.get(vr).ok_or_else(|| format!("{func}: unknown value reference {vr}"))?;
         if v.ty != ty {
             return Err(format!("{func}: value reference {vr} ('{}') is a {}, not a {}", v.name, type_name(v.ty), type_name(ty)));
         }
@@ -137,7 +134,9 @@ impl<M: FmuModel> Instance<M> {
         if !ok {
             let what = match v.causality {
                 Causality::Output => "it is an output".to_string(),
-                Causality::Parameter => format!("it is a {:?} parameter and the instance is in state {:?}", v.variability, self.phase).to_lowercase(),
+                Causality::Parameter => {
+                    format!("it is a {:?} parameter and the instance is in state {:?}", v.variability, self.phase).to_lowercase()
+                }
                 _ => format!("its causality is {:?}", v.causality).to_lowercase(),
             };
             return Err(format!("{func}: variable '{}' cannot be set: {what}", v.name));
@@ -313,9 +312,7 @@ impl<M: FmuModel> Instance<M> {
     pub fn exit_initialization_mode(&mut self) -> R {
         const F: &str = "fmi2ExitInitializationMode";
         self.expect(F, &[Phase::InitializationMode])?;
-        self.model
-            .exit_initialization(&mut self.values, self.time, &self.log)
-            .map_err(|e| format!("{F}: {e}"))?;
+        self.model.exit_initialization(&mut self.values, self.time, &self.log).map_err(|e| format!("{F}: {e}"))?;
         self.phase = Phase::StepComplete;
         self.dirty = false;
         Ok(self.status())
@@ -381,10 +378,7 @@ impl<M: FmuModel> Instance<M> {
         )?;
         let mut idx = Vec::with_capacity(categories.len());
         for c in categories {
-            let i = CATEGORIES
-                .iter()
-                .position(|(n, _)| n == c)
-                .ok_or_else(|| format!("{F}: unknown log category '{c}'"))?;
+            let i = CATEGORIES.iter().position(|(n, _)| n == c).ok_or_else(|| format!("{F}: unknown log category '{c}'"))?;
             idx.push(i);
         }
         if categories.is_empty() {

@@ -33,7 +33,9 @@ fn bench(c: &mut Criterion) {
             ee_jacobian(&model, &mut data);
         })
     });
-    g.bench_function("decouple only (dense, diagnostics)", |b| b.iter(|| fmu_controller::decoupling::decouple(&model, black_box(&data)).unwrap()));
+    g.bench_function("decouple only (dense, diagnostics)", |b| {
+        b.iter(|| fmu_controller::decoupling::decouple(&model, black_box(&data)).unwrap())
+    });
     g.bench_function("decouple_closed_form (what the law uses: Schur complements of M)", |b| {
         b.iter(|| fmu_controller::decoupling::decouple_closed_form(&model, black_box(&data)).unwrap())
     });

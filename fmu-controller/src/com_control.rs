@@ -61,17 +61,7 @@ pub struct ComOut {
 
 /// `x_g`, `ẋ_g` (world), `R_b`, `ω_b` (body): the measured state the loop needs.
 #[allow(clippy::too_many_arguments)]
-pub fn com_control(
-    gains: &ComGains,
-    m: f64,
-    g: f64,
-    x_g: &V3,
-    v_g: &V3,
-    r_b: &M3,
-    w_b: &V3,
-    r: &RefSample,
-    f_floor: f64,
-) -> ComOut {
+pub fn com_control(gains: &ComGains, m: f64, g: f64, x_g: &V3, v_g: &V3, r_b: &M3, w_b: &V3, r: &RefSample, f_floor: f64) -> ComOut {
     let e3 = V3::z();
     let x_err = x_g - r.x_d[0];
     let v_err = v_g - r.x_d[1];
@@ -80,7 +70,7 @@ pub fn com_control(
     let b3 = r_b * e3;
     let db3 = r_b * hat(w_b) * e3; // d/dt (R_b e3)
     let u1 = f_d0.dot(&b3); // (11)
-    // model (9a): ẍ_g = u1 R_b e3 / m − g e3
+                            // model (9a): ẍ_g = u1 R_b e3 / m − g e3
     let a_g = b3 * (u1 / m) - e3 * g;
     let f_d1 = r.x_d[3] * m - gains.kx * v_err - gains.dx * (a_g - r.x_d[2]);
     let u1dot = f_d1.dot(&b3) + f_d0.dot(&db3);

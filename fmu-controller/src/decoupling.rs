@@ -79,7 +79,24 @@ pub fn decouple(model: &AerialManipulator, data: &AerialManipulatorData) -> Opti
     let mdot_s2 = cs2 + data.c.tr_mul(&s2); // Ṁ S2 with Ṁ = C + Cᵀ
     let lambda22dot = s2.transpose() * mdot_s2;
     let s2dot = minv_jbw * lambda22dot - chol.solve(&mdot_s2);
-    Some(Decoupling { m, z, zdot, s1, s2, s1dot, s2dot, lambda22, lambda33, gamma22, gamma23, gamma33, mz, j_rg, dj_rg: cb.dj_rg, lambda33_chol })
+    Some(Decoupling {
+        m,
+        z,
+        zdot,
+        s1,
+        s2,
+        s1dot,
+        s2dot,
+        lambda22,
+        lambda33,
+        gamma22,
+        gamma23,
+        gamma33,
+        mz,
+        j_rg,
+        dj_rg: cb.dj_rg,
+        lambda33_chol,
+    })
 }
 
 impl Decoupling {

@@ -250,7 +250,7 @@ impl Controller {
         let c_x2 = data.c * x2;
         let ct_x2 = data.c.tr_mul(&x2);
         let gamma22_w = d.s2.tr_mul(&c_x2); // Γ22 ω_b = S2ᵀ C S2 ω_b
-        // attitude (16)
+                                            // attitude (16)
         let mut att = attitude_control(
             &p.attitude,
             &self.lambda_bar_inv,

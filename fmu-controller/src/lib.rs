@@ -17,9 +17,9 @@ pub mod variables;
 
 use dynamics::spatial::{Mat3, Vec3};
 use dynamics::AerialManipulatorState;
-use fmu_common::v3;
 use fmi_export::model_description::{Description, Vr};
 use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
+use fmu_common::v3;
 use law::{ControlOutput, Controller, ControllerParams};
 use nalgebra::SVector;
 use std::path::PathBuf;
@@ -113,7 +113,12 @@ pub fn state(v: &Values) -> Result<AerialManipulatorState, String> {
     vel.fixed_rows_mut::<3>(0).copy_from(&v3(v, r.base_velocity));
     vel.fixed_rows_mut::<3>(3).copy_from(&v3(v, r.base_omega));
     vel.fixed_rows_mut::<7>(6).copy_from_slice(v.reals(r.qd, 7));
-    Ok(AerialManipulatorState { p: Vec3::from(v.array::<3>(r.base_position)), r: rb, q: SVector::from_column_slice(v.reals(r.q, 7)), v: vel })
+    Ok(AerialManipulatorState {
+        p: Vec3::from(v.array::<3>(r.base_position)),
+        r: rb,
+        q: SVector::from_column_slice(v.reals(r.q, 7)),
+        v: vel,
+    })
 }
 
 /// Writes every output of one evaluation.
@@ -338,7 +343,9 @@ impl ControllerFmu {
                          regression coefficient {beta:.3}): no prediction, the law is evaluated at the inputs' time"
                     )
                 } else {
-                    format!("the outputs act over the step after they are read (a Jacobi master: regression coefficient {beta:.3}): predicting")
+                    format!(
+                        "the outputs act over the step after they are read (a Jacobi master: regression coefficient {beta:.3}): predicting"
+                    )
                 }
             });
         }

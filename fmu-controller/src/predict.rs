@@ -13,7 +13,9 @@
 //! prediction ([`residual`]).
 
 use crate::types::*;
-use dynamics::{kinematics::forward_kinematics_no_derivatives, rk4_step_timed, AerialManipulator, AerialManipulatorData, AerialManipulatorState};
+use dynamics::{
+    kinematics::forward_kinematics_no_derivatives, rk4_step_timed, AerialManipulator, AerialManipulatorData, AerialManipulatorState,
+};
 
 /// More substeps than this in one prediction is an error, not a long call.
 pub const MAX_SUBSTEPS: usize = 100_000;
@@ -71,7 +73,10 @@ impl Actuation {
 #[derive(Clone, Debug, PartialEq)]
 pub enum PredictError {
     /// The interval needs more than [`MAX_SUBSTEPS`] substeps.
-    TooLong { dt: f64, substeps: f64 },
+    TooLong {
+        dt: f64,
+        substeps: f64,
+    },
     SingularMassMatrix,
     NonFinite,
 }

@@ -44,8 +44,7 @@ impl TaskJacobian<'_> {
     /// `J3 = J_task Zᵀ` with `Zᵀ = [−J_rg; 0; I]`: `[J_ee,q − J_ee,v J_rg; e_3ᵀ]`.
     pub fn times_zt(&self, j_rg: &M3x7) -> M7 {
         let mut j3 = M7::zeros();
-        j3.fixed_view_mut::<6, 7>(0, 0)
-            .copy_from(&(self.jee.fixed_view::<6, 7>(0, 6) - self.jee.fixed_view::<6, 3>(0, 0) * j_rg));
+        j3.fixed_view_mut::<6, 7>(0, 0).copy_from(&(self.jee.fixed_view::<6, 7>(0, 6) - self.jee.fixed_view::<6, 3>(0, 0) * j_rg));
         j3[(6, Q3 - 6)] = 1.0;
         j3
     }

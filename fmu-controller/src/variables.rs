@@ -100,26 +100,35 @@ pub fn table() -> (Table, Vrs) {
     let dx = t.add_vector(par("Dx", "N.s/m", "CoM damping D_x (diagonal), eq (10)").min(0.0), &diag3(&d.com.dx));
     let k_r = t.add(par("kR", "N.m", "Attitude gain k_R, eq (16)").min(0.0).start(d.attitude.k_r));
     let k_w = t.add(par("kOmega", "N.m.s/rad", "Angular-rate gain k_omega, eq (16)").min(0.0).start(d.attitude.k_w));
-    let lambda_bar =
-        t.add_vector(par("LambdaBar2", "kg.m2", "Desired attitude inertia (diagonal, > 0), eq (16)").min(0.0), &diag3(&d.attitude.lambda_bar));
-    let ky = t.add_vector(par("Ky", "1/s", "Task error gains K_y (diagonal: position, orientation, q3), eq (18)").min(0.0), d.task.ky.as_slice());
+    let lambda_bar = t.add_vector(
+        par("LambdaBar2", "kg.m2", "Desired attitude inertia (diagonal, > 0), eq (16)").min(0.0),
+        &diag3(&d.attitude.lambda_bar),
+    );
+    let ky = t
+        .add_vector(par("Ky", "1/s", "Task error gains K_y (diagonal: position, orientation, q3), eq (18)").min(0.0), d.task.ky.as_slice());
     let kz_diag: Vec<f64> = (0..7).map(|k| d.task.kz[(k, k)]).collect();
     let kz = t.add_vector(par("Kz", "N.m.s/rad", "Task velocity gains K_z (diagonal), eq (19)").min(0.0), &kz_diag);
     let limits = add_limits(&mut t);
     let saturate = t.add(Var::boolean("saturate").parameter().start_bool(true).describe("Saturate the commands to the limits"));
     let ref_center = t.add_vector(par("reference.center", "m", "Centre of the basic motion x_c, eq (28)"), rp.center.as_slice());
-    let ref_basic_amplitude = t.add(par("reference.basicAmplitude", "m", "Amplitude of the basic motion, eq (28)").start(rp.basic_amplitude));
-    let ref_basic_frequency = t.add(par("reference.basicFrequency", "rad/s", "Angular frequency of the basic motion, eq (28)").start(rp.basic_frequency));
+    let ref_basic_amplitude =
+        t.add(par("reference.basicAmplitude", "m", "Amplitude of the basic motion, eq (28)").start(rp.basic_amplitude));
+    let ref_basic_frequency =
+        t.add(par("reference.basicFrequency", "rad/s", "Angular frequency of the basic motion, eq (28)").start(rp.basic_frequency));
     let ref_drift = t.add(par("reference.drift", "1/s", "Vertical drift inside the basic motion, eq (28)").start(rp.drift));
-    let ref_agile_amplitude = t.add(par("reference.agileAmplitude", "m", "Amplitude of the agile motion x_a, eq (28)").start(rp.agile_amplitude));
-    let ref_agile_frequency = t.add(par("reference.agileFrequency", "rad/s", "Angular frequency of the agile motion, eq (28)").start(rp.agile_frequency));
+    let ref_agile_amplitude =
+        t.add(par("reference.agileAmplitude", "m", "Amplitude of the agile motion x_a, eq (28)").start(rp.agile_amplitude));
+    let ref_agile_frequency =
+        t.add(par("reference.agileFrequency", "rad/s", "Angular frequency of the agile motion, eq (28)").start(rp.agile_frequency));
     let ref_orientation_amplitude =
         t.add(par("reference.orientationAmplitude", "rad", "Amplitude of phi1, phi2, phi3, eq (31)").start(rp.orientation_amplitude));
-    let ref_orientation_frequency =
-        t.add(par("reference.orientationFrequency", "rad/s", "Angular frequency of phi1, phi2, phi3, eq (31)").start(rp.orientation_frequency));
+    let ref_orientation_frequency = t.add(
+        par("reference.orientationFrequency", "rad/s", "Angular frequency of phi1, phi2, phi3, eq (31)").start(rp.orientation_frequency),
+    );
     let ref_com_offset = t.add_vector(par("reference.comOffset", "m", "CoM offset r_o, eq (33)"), rp.com_offset.as_slice());
     let ref_yaw_rate = t.add(par("reference.yawRate", "rad/s", "Heading rate of phi4 = rate * t, eq (32)").start(rp.yaw_rate));
-    let cond_max = t.add(par("guard.condMax", "1", "cond(J3) above which a damped inverse replaces J3^-1 (Assumption 1)").min(1.0).start(d.cond_max));
+    let cond_max =
+        t.add(par("guard.condMax", "1", "cond(J3) above which a damped inverse replaces J3^-1 (Assumption 1)").min(1.0).start(d.cond_max));
     let thrust_floor = t.add(par("guard.thrustFloor", "N", "Floor on |f_d| (Assumption 2)").min(0.0).start(d.thrust_floor));
     let robot = add_robot(&mut t);
     let robust_lag = t.add(
@@ -128,13 +137,10 @@ pub fn table() -> (Table, Vrs) {
             .start(0.0),
     );
     let robust_observer = t.add(
-        par("robust.observerGain", "1/s", "Beyond the paper: bandwidth of the base-torque momentum observer (0 = off)")
-            .min(0.0)
-            .start(0.0),
+        par("robust.observerGain", "1/s", "Beyond the paper: bandwidth of the base-torque momentum observer (0 = off)").min(0.0).start(0.0),
     );
-    let robust_sample_time = t.add(
-        par("robust.sampleTime", "s", "Communication step the lag inversion assumes").min(1e-9).start(d.sample_time),
-    );
+    let robust_sample_time =
+        t.add(par("robust.sampleTime", "s", "Communication step the lag inversion assumes").min(1e-9).start(d.sample_time));
     let predict = t.add(Var::boolean("sampling.predict").parameter().start_bool(d.predict).describe(
         "When the outputs are read at a later communication point than the inputs were set (masters that exchange after \
          every FMU stepped: Jacobi), predict the state to the current time with the controller's model under the commands \
@@ -142,7 +148,9 @@ pub fn table() -> (Table, Vrs) {
          Gauss-Seidel with the controller first). Inputs set at the current point are used as they are.",
     ));
     let predict_max_step = t.add(
-        par("sampling.maxStep", "s", "Largest RK4 substep of the prediction (as the plant's integrator.maxStep)").min(1e-9).start(d.predict_max_step),
+        par("sampling.maxStep", "s", "Largest RK4 substep of the prediction (as the plant's integrator.maxStep)")
+            .min(1e-9)
+            .start(d.predict_max_step),
     );
     let correct_prediction = t.add(Var::boolean("sampling.correctPrediction").parameter().start_bool(d.correct_prediction).describe(
         "Add to each prediction what the last one missed: the measured minus the predicted velocity over its interval, a \
@@ -153,19 +161,12 @@ pub fn table() -> (Table, Vrs) {
          keep predicting) or over the step before it (Gauss-Seidel, controller first: stop predicting, evaluate at the \
          inputs' time): the residual of each prediction regressed on the acceleration of the command change",
     ));
-    let hold_steps = t.add(
-        Var::integer("startup.holdSteps")
-            .parameter()
-            .min(0.0)
-            .max(1e6)
-            .start_int(1)
-            .describe(
-                "Until the first valid state arrives after initialization, and for at most this many steps, inputs that are all \
+    let hold_steps = t.add(Var::integer("startup.holdSteps").parameter().min(0.0).max(1e6).start_int(1).describe(
+        "Until the first valid state arrives after initialization, and for at most this many steps, inputs that are all \
                  zero (connections a master zero-initialises before its first exchange, as FMPy's simulate_ssp does) are \
                  replaced by the inputs' start values (the start state), with flag.startupHold and a warning; 0: an error at \
                  once, like any other input that is not a valid state",
-            ),
-    );
+    ));
 
     let out = |n: &str, u: &str, desc: &str| Var::real(n).output().unit(u).describe(desc).depends_on(&inputs);
     let thrust = t.add(out("thrust", "N", "Thrust command (saturated)"));
@@ -196,7 +197,8 @@ pub fn table() -> (Table, Vrs) {
         t.add_vector(out("robust.torqueEstimate", "N.m", "Observer estimate of the unmodelled base torque, body frame"), &[0.0; 3]);
     let law_time = t.add(out("sampling.lawTime", "s", "Time of the state and reference the outputs were evaluated for"));
     let horizon = t.add(out("sampling.predictionHorizon", "s", "How far the measured state was predicted (0: used as it is)"));
-    let flag_startup_hold = t.add(flag("flag.startupHold", "The inputs are not yet a valid state: the start state stands in (startup.holdSteps)"));
+    let flag_startup_hold =
+        t.add(flag("flag.startupHold", "The inputs are not yet a valid state: the start state stands in (startup.holdSteps)"));
     let order_coefficient = t.add(out(
         "sampling.orderCoefficient",
         "1",

@@ -25,7 +25,13 @@ fn sampled_nominal_run_tracks_the_end_effector() {
             sat_late += 1;
         }
         if k % 1000 == 0 {
-            eprintln!("t={t:5.1} ee err {:.3e} com err {:.3e} eR {:.2e} cond {:.1}", (out.ee_position - out.reference.x_ed[0]).norm(), out.com.x_err.norm(), out.attitude.e_r.norm(), out.cond_j3);
+            eprintln!(
+                "t={t:5.1} ee err {:.3e} com err {:.3e} eR {:.2e} cond {:.1}",
+                (out.ee_position - out.reference.x_ed[0]).norm(),
+                out.com.x_err.norm(),
+                out.attitude.e_r.norm(),
+                out.cond_j3
+            );
         }
         let u = Inputs { thrust: out.thrust, torque: out.torque, tau: out.tau, ..Default::default() };
         plant.step(&u, dt).unwrap();

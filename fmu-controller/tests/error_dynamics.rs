@@ -49,7 +49,15 @@ fn closed_loop_errors_follow_the_error_dynamics_23() {
         let a = aba(&model, &mut data, &x, &gen(&o), &[]).unwrap();
         let mismatch = (a.fixed_rows::<3>(3) - o.attitude.w_b_dot_cmd).norm();
         let (lambda_z, gamma_z) = lambda_gamma_z(&ctl.task_matrices(&x).unwrap());
-        log.push(Log { w_err: o.attitude.w_err, e_r: o.attitude.e_r, y_err: o.y_err, z_err: o.z_err, lambda_z, gamma_z, accel_mismatch: mismatch });
+        log.push(Log {
+            w_err: o.attitude.w_err,
+            e_r: o.attitude.e_r,
+            y_err: o.y_err,
+            z_err: o.z_err,
+            lambda_z,
+            gamma_z,
+            accel_mismatch: mismatch,
+        });
         let times = [t, t + h / 2.0, t + h / 2.0, t + h];
         let mut stage = 0;
         x = rk4_step(&x, h, |s| {

@@ -126,7 +126,7 @@ fn closed_form_decoupling_equals_the_factorized_one() {
             rel(&l.rho(&x.v), &d.rho(&x.v)),
             rel(&l.n_transpose_times(&u), &(d.n().transpose() * u)),
             rel(&l.s2dot_times(&(mdot * (l.s2 * w))), &(d.s2dot * w)),
-            rel(&(l.times_zt(&d.n()) ), &(d.n() * d.z.transpose())),
+            rel(&(l.times_zt(&d.n())), &(d.n() * d.z.transpose())),
         ];
         for e in pairs {
             worst = worst.max(e);
@@ -282,7 +282,6 @@ fn desired_attitude_rates_match_fd_along_a_model_consistent_motion() {
     eprintln!("R_d rates vs FD: Ω_d {e1:.2e}, Ω̇_d {e2:.2e}, ω̇_d {e3:.2e}, jerk {e4:.2e} (|Ω̇_d| up to {scale:.2})");
     assert!(e1 < 1e-6 && e2 < 1e-5 && e3 < 1e-5 && e4 < 1e-5, "{e1:e} {e2:e} {e3:e} {e4:e}");
 }
-
 
 #[test]
 fn sdot_blocks_match_fd() {

@@ -73,19 +73,23 @@ fn fmu_states_restore_the_prediction() {
     let (sp, sc) =
         (cosim::inst::<PlantFmu>(l.plant).save_state("get").unwrap(), cosim::inst::<ControllerFmu>(l.ctl).save_state("get").unwrap());
     let (cmd0, state0) = (l.cmd.clone(), l.state.clone());
-    let first: Vec<_> = (300..500).map(|k| {
-        l.step(k);
-        l.ee.clone()
-    }).collect();
+    let first: Vec<_> = (300..500)
+        .map(|k| {
+            l.step(k);
+            l.ee.clone()
+        })
+        .collect();
     let _ = Instance::<PlantFmu>::check_state(&sp).unwrap();
     cosim::inst::<PlantFmu>(l.plant).load_state("set", &sp).unwrap();
     cosim::inst::<ControllerFmu>(l.ctl).load_state("set", &sc).unwrap();
     // the master's own buffers are part of its state, too
     (l.cmd, l.state) = (cmd0, state0);
-    let again: Vec<_> = (300..500).map(|k| {
-        l.step(k);
-        l.ee.clone()
-    }).collect();
+    let again: Vec<_> = (300..500)
+        .map(|k| {
+            l.step(k);
+            l.ee.clone()
+        })
+        .collect();
     assert_eq!(first, again);
 }
 

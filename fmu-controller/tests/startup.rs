@@ -53,7 +53,7 @@ fn zero_inputs_before_the_first_exchange_are_held_then_released() {
     ctl.set_real(&inputs(), &vec![0.0; 32]).unwrap();
     ctl.do_step(0.0, H).unwrap();
     reference.do_step(0.0, H).unwrap();
-    let status = ctl.get_real(&commands(), &mut vec![0.0; 11]).unwrap();
+    let status = ctl.get_real(&commands(), &mut [0.0; 11]).unwrap();
     assert_eq!(status, fmi_export::fmi_sys::fmi2::fmi2Status_fmi2Warning, "the hold is warned");
     assert!(hold_flag(&mut ctl));
     // the start state stood in: the same commands as a controller that saw the start state

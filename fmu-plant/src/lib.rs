@@ -7,9 +7,9 @@ pub mod variables;
 
 use dynamics::spatial::Mat3;
 use dynamics::AerialManipulatorState;
-use fmu_common::{m3, put3, put_m3, v3};
 use fmi_export::model_description::Description;
 use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
+use fmu_common::{m3, put3, put_m3, v3};
 use nalgebra::SVector;
 use plant::{Clamped, Inputs, Plant, PlantParams, Rotor};
 use std::path::PathBuf;
@@ -176,11 +176,9 @@ impl PlantFmu {
         }
         self.outside = viol;
         let was = self.clamped;
-        for (now, before, what) in [
-            (clamped.thrust, was.thrust, "thrust"),
-            (clamped.torque, was.torque, "torque"),
-            (clamped.tau, was.tau, "tau"),
-        ] {
+        for (now, before, what) in
+            [(clamped.thrust, was.thrust, "thrust"), (clamped.torque, was.torque, "torque"), (clamped.tau, was.tau, "tau")]
+        {
             if now && !before {
                 log.info(&format!("input {what} clamped to its limits from t = {t:.3} s"));
             }

@@ -67,8 +67,7 @@ pub fn table() -> (Table, Vrs) {
     let ee_moment = t.add_vector(inp("ee.moment", "N.m", "External moment on the end-effector, world frame"), &[0.0; 3]);
 
     let par = |n: &str, u: &str, d: &str| Var::real(n).parameter().unit(u).describe(d);
-    let base0_position =
-        t.add_vector(par("base0.position", "m", "Initial base origin, world frame"), &scenario::HOVER_BASE_POSITION);
+    let base0_position = t.add_vector(par("base0.position", "m", "Initial base origin, world frame"), &scenario::HOVER_BASE_POSITION);
     let base0_r = t.add_matrix(par("base0.R", "1", "Initial base rotation body -> world (must be a rotation)"), &I3);
     let base0_velocity = t.add_vector(par("base0.velocity", "m/s", "Initial base linear velocity, body frame"), &[0.0; 3]);
     let base0_omega = t.add_vector(par("base0.omega", "rad/s", "Initial base angular velocity, body frame"), &[0.0; 3]);
@@ -94,14 +93,17 @@ pub fn table() -> (Table, Vrs) {
     }
     let max_step = t.add(par("integrator.maxStep", "s", "Largest RK4 substep (a step is split into equal substeps)").min(1e-9).start(1e-3));
     let substeps = t.add(
-        Var::integer("integrator.substeps").parameter().min(1.0).max(1e6).start_int(1).describe("Minimum RK4 substeps per communication step"),
+        Var::integer("integrator.substeps")
+            .parameter()
+            .min(1.0)
+            .max(1e6)
+            .start_int(1)
+            .describe("Minimum RK4 substeps per communication step"),
     );
-    let joint_limit_warning = t.add(
-        Var::boolean("jointLimit.stepWarning").parameter().start_bool(false).describe(
-            "fmi2DoStep returns fmi2Warning when a joint leaves its URDF limits (masters that stop on any non-OK status then stop); \
+    let joint_limit_warning = t.add(Var::boolean("jointLimit.stepWarning").parameter().start_bool(false).describe(
+        "fmi2DoStep returns fmi2Warning when a joint leaves its URDF limits (masters that stop on any non-OK status then stop); \
              off: the episode is logged with status fmi2Warning and flagged in jointLimit[k], and the step returns fmi2OK",
-        ),
-    );
+    ));
 
     let out = |n: &str, u: &str, d: &str| Var::real(n).output().unit(u).describe(d);
     let base_position = t.add_vector(out("base.position", "m", "Base origin, world frame"), &[0.0; 3]);
@@ -117,9 +119,8 @@ pub fn table() -> (Table, Vrs) {
     let energy = t.add(out("energy", "J", "Kinetic + potential energy (rotor spin excluded)"));
     let actuators: Vec<Vr> = std::iter::once(thrust).chain(torque..torque + 3).chain(tau..tau + 7).collect();
     let applied_thrust = t.add(out("applied.thrust", "N", "Thrust after clamping").depends_on(&[thrust]));
-    let applied_torque = t.add_vector_with(out("applied.torque", "N.m", "Body torque after clamping"), 3, |k, v| {
-        v.depends_on(&[torque + k as Vr])
-    });
+    let applied_torque =
+        t.add_vector_with(out("applied.torque", "N.m", "Body torque after clamping"), 3, |k, v| v.depends_on(&[torque + k as Vr]));
     let applied_tau =
         t.add_vector_with(out("applied.tau", "N.m", "Joint torques after clamping"), 7, |k, v| v.depends_on(&[tau + k as Vr]));
     let flag = |n: &str, d: &str| Var::boolean(n).output().describe(d);

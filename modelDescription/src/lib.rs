@@ -135,14 +135,10 @@ impl Description {
                         })
                     }
                     (VarType::Boolean, s) => {
-                        sv.boolean = Some(xml::BooleanXml {
-                            start: if let Start::Boolean(x) = s { Some(x.to_string()) } else { None },
-                        })
+                        sv.boolean = Some(xml::BooleanXml { start: if let Start::Boolean(x) = s { Some(x.to_string()) } else { None } })
                     }
                     (VarType::String, s) => {
-                        sv.string = Some(xml::StringXml {
-                            start: if let Start::String(x) = s { Some(x.clone()) } else { None },
-                        })
+                        sv.string = Some(xml::StringXml { start: if let Start::String(x) = s { Some(x.clone()) } else { None } })
                     }
                 }
                 sv
@@ -187,16 +183,7 @@ impl Description {
                 let nz = |k: usize| if e[k] != 0 { Some(e[k]) } else { None };
                 xml::UnitXml {
                     name: u.name.clone(),
-                    base_unit: xml::BaseUnit {
-                        kg: nz(0),
-                        m: nz(1),
-                        s: nz(2),
-                        a: nz(3),
-                        k: nz(4),
-                        mol: nz(5),
-                        cd: nz(6),
-                        rad: nz(7),
-                    },
+                    base_unit: xml::BaseUnit { kg: nz(0), m: nz(1), s: nz(2), a: nz(3), k: nz(4), mol: nz(5), cd: nz(6), rad: nz(7) },
                 }
             })
             .collect::<Vec<_>>();
@@ -246,11 +233,7 @@ impl Description {
             model_variables: xml::ModelVariables { variables: vars },
             model_structure: xml::ModelStructure {
                 outputs: if outputs.is_empty() { None } else { Some(xml::Unknowns { unknowns: outputs }) },
-                initial_unknowns: if initial_unknowns.is_empty() {
-                    None
-                } else {
-                    Some(xml::Unknowns { unknowns: initial_unknowns })
-                },
+                initial_unknowns: if initial_unknowns.is_empty() { None } else { Some(xml::Unknowns { unknowns: initial_unknowns }) },
             },
         }
     }
@@ -308,7 +291,10 @@ mod tests {
         t.add_vector(Var::real("q").output().unit("rad").describe("vec"), &[0.0, 0.0]);
         let d = Description::new(info(), t).unwrap();
         let x = d.to_xml(Some("2026-01-01T00:00:00Z"));
-        assert!(x.contains(r#"<Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>"#) || x.contains("<BaseUnit kg=\"1\" m=\"1\" s=\"-2\"/>"), "{x}");
+        assert!(
+            x.contains(r#"<Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>"#) || x.contains("<BaseUnit kg=\"1\" m=\"1\" s=\"-2\"/>"),
+            "{x}"
+        );
         assert!(x.contains(r#"<Unknown index="3" dependencies=""/>"#), "{x}");
         assert!(x.contains(r#"<Unknown index="4" dependencies="1"/>"#), "{x}");
         assert!(x.contains(r#"<Unknown index="5"/>"#), "{x}");

@@ -78,14 +78,12 @@ impl Variable {
     /// May the importer set this variable before/during initialization?
     pub fn settable_before_init(&self) -> bool {
         self.variability != Variability::Constant
-            && (self.causality == Causality::Input
-                || matches!(self.initial, Some(Initial::Exact) | Some(Initial::Approx)))
+            && (self.causality == Causality::Input || matches!(self.initial, Some(Initial::Exact) | Some(Initial::Approx)))
     }
 
     /// May the importer set this variable after initialization (between steps)?
     pub fn settable_after_init(&self) -> bool {
-        self.causality == Causality::Input
-            || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+        self.causality == Causality::Input || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
     }
 }
 
@@ -332,9 +330,7 @@ impl Table {
             }
             match v.causality {
                 Causality::Input if v.start == Start::None => return Err(format!("{n}: input needs a start")),
-                Causality::Parameter if v.initial != Some(Initial::Exact) => {
-                    return Err(format!("{n}: parameter must be initial=exact"))
-                }
+                Causality::Parameter if v.initial != Some(Initial::Exact) => return Err(format!("{n}: parameter must be initial=exact")),
                 Causality::Parameter if v.variability == Variability::Constant || v.variability == Variability::Continuous => {
                     return Err(format!("{n}: parameter must be fixed or tunable"))
                 }

@@ -28,9 +28,7 @@ fn build() -> (Table, Vrs) {
     let y0 = t.add(Var::real("y0").parameter().unit("1").start(0.0).describe("Initial output"));
     let k = t.add(Var::real("k").tunable().unit("1").start(1.0).describe("Gain of the output ky (tunable)"));
     let label = t.add(Var::string("label").parameter().start_str("lag").describe("A free text, echoed in the log"));
-    let panic_on_step = t.add(
-        Var::boolean("testPanicOnStep").tunable().start_bool(false).describe("Test hook: panic inside fmi2DoStep"),
-    );
+    let panic_on_step = t.add(Var::boolean("testPanicOnStep").tunable().start_bool(false).describe("Test hook: panic inside fmi2DoStep"));
     let y = t.add(Var::real("y").output().unit("1").describe("Lag output (no direct feedthrough)"));
     let e = t.add(Var::real("e").output().unit("1").depends_on(&[u]).describe("Error u - y (direct feedthrough of u)"));
     let ky = t.add(Var::real("ky").output().unit("1").describe("k * y"));

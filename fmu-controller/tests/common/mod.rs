@@ -5,12 +5,7 @@ use fmu_controller::law::{Controller, ControllerParams};
 use nalgebra::SVector;
 
 pub fn hover() -> AerialManipulatorState {
-    State {
-        p: Vec3::from(scenario::HOVER_BASE_POSITION),
-        r: Mat3::identity(),
-        q: SVector::from(scenario::hover_q()),
-        v: SVector::zeros(),
-    }
+    State { p: Vec3::from(scenario::HOVER_BASE_POSITION), r: Mat3::identity(), q: SVector::from(scenario::hover_q()), v: SVector::zeros() }
 }
 
 pub fn controller(params: ControllerParams) -> Controller {

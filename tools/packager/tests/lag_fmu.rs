@@ -7,10 +7,7 @@ use fmi::traits::FmiImport;
 
 fn lag_fmu() -> std::path::PathBuf {
     static FMU: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
-    FMU.get_or_init(|| {
-        fmu_packager::package(fmu_packager::spec("FirstOrderLag").unwrap(), None).expect("packaging the lag FMU")
-    })
-    .clone()
+    FMU.get_or_init(|| fmu_packager::package(fmu_packager::spec("FirstOrderLag").unwrap(), None).expect("packaging the lag FMU")).clone()
 }
 
 #[test]

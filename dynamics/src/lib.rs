@@ -1,6 +1,6 @@
 //! Floating-base rigid-body dynamics of the aerial manipulator (helicopter + arm), pure math.
 //!
-//! Conventions (`shared/spec/control-law.md`): world z up, gravity `−g e3`; configuration
+//! Conventions (`docs/spec/control-law.md`): world z up, gravity `−g e3`; configuration
 //! `(p_b, R_b, q)`; velocity `v = [v_b; ω_b; q̇]` with the base twist in the **body** frame
 //! (Pinocchio's free-flyer convention). Spatial vectors are `[linear; angular]`.
 //!

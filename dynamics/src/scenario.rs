@@ -1,4 +1,4 @@
-//! Numbers of the paper's validation scenario (`shared/spec/scenario.md`, Table I) that
+//! Numbers of the paper's validation scenario (`docs/spec/scenario.md`, Table I) that
 //! several crates share: the hover state and the actuator limits.
 
 /// Initial joint angles of the hover state, degrees.

@@ -1,7 +1,7 @@
 //! Inertial decoupling, eqs (3)–(7): `T = [J_g; J_bω; N]`, its closed-form inverse
 //! `S = [S1 S2 S3] = [M⁻¹J_gᵀ Λ1, M⁻¹J_bωᵀ Λ22, Zᵀ]`, the blocks of `Λ = SᵀMS` and
 //! `Γ = Sᵀ(MṠ + CS)` the controller needs, and `Ṡ` (for `J̇`), following
-//! `shared/spec/control-law.md`.
+//! `docs/spec/control-law.md`.
 
 use crate::types::*;
 use dynamics::{com_body, AerialManipulator, AerialManipulatorData};

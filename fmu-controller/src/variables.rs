@@ -1,4 +1,4 @@
-//! The controller's variable table (`shared/spec/interface.md`): inputs named like the
+//! The controller's variable table (`docs/spec/interface.md`): inputs named like the
 //! plant's outputs, commands named like the plant's inputs, gains of Table II, limits of
 //! Table I, the reference's constants, and diagnostics.
 

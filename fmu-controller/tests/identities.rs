@@ -1,4 +1,4 @@
-//! Every identity of shared/spec/control-law.md on random states, and every analytic
+//! Every identity of docs/spec/control-law.md on random states, and every analytic
 //! derivative against finite differences.
 
 mod common;

@@ -1,4 +1,4 @@
-//! The plant's variable table (`shared/spec/interface.md`) and its value references: the
+//! The plant's variable table (`docs/spec/interface.md`) and its value references: the
 //! single source of the FMU's dispatch and of its modelDescription.xml.
 
 use dynamics::scenario;

@@ -1,29 +1,19 @@
 //! The complete law: dynamics quantities → decoupling (3)–(7) → CoM loop (10)–(13) →
-//! attitude (14)–(16) → task (17)–(20) → assembly (8), (22) → saturation.
+//! attitude (14)–(16) → task (17)–(20) → assembly (8), (22) → saturation. Each loop is a
+//! module of its own; this file assembles them (and the beyond-the-paper stage, `robust`).
 
 use crate::attitude::{attitude_control, AttitudeGains, AttitudeOut};
 use crate::com_control::{com_control, ComGains, ComOut};
 use crate::decoupling::{decouple, decouple_closed_form, Decoupling};
-use crate::orientation::{orientation_error, OrientationError};
+use crate::orientation::OrientationError;
 use crate::predict::{predict, Actuation, PredictError};
 use crate::reference::{RefSample, ReferenceParams};
 use crate::robust::{RobustParams, RobustState};
-use crate::task::{TaskJacobian, Q3};
+use crate::task::TaskJacobian;
+pub use crate::task_control::TaskGains;
+use crate::task_control::{task_control, TaskInputs, TaskOut};
 use crate::types::*;
 use dynamics::*;
-
-/// Task gains (Table II).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TaskGains {
-    pub ky: V7,
-    pub kz: M7,
-}
-
-impl Default for TaskGains {
-    fn default() -> Self {
-        TaskGains { ky: V7::from_column_slice(&[30.0, 30.0, 30.0, 10.0, 10.0, 10.0, 7.0]), kz: M7::identity() * 30.0 }
-    }
-}
 
 /// Table I limits.
 pub use dynamics::scenario::Limits;
@@ -263,77 +253,29 @@ impl Controller {
             &gamma22_w,
         );
         // beyond the paper: cancel the observed base torque in (16)
-        let p_b = d.lambda22 * w_b;
-        if p.robust.observer_gain > 0.0 {
-            let p0 = *self.robust.p0.get_or_insert(p_b);
-            self.robust.estimate = (p_b - p0 - self.robust.integral) * p.robust.observer_gain;
-            att.u2 -= self.robust.estimate;
-        }
+        self.robust.cancel_observed_torque(&p.robust, &(d.lambda22 * w_b), &mut att.u2);
         // task (17)–(20)
-        let tj = TaskJacobian { jee: &data.jee, djee: &data.djee };
-        // J3 = J_task Zᵀ as a matrix; J1, J2, J̇ only through their products with vectors
-        // (S1 = [R_bᵀ; 0; 0], Ṡ1 = [−hat(ω_b) R_bᵀ; 0; 0], S3 = Zᵀ, Ṡ3 = Żᵀ)
-        let j3 = tj.times_zt(&d.j_rg);
-        let rbt = r_b.transpose();
-        let j1_times = |a: &V3| tj.times_linear(&(rbt * a));
-        let dj1_times = |a: &V3| {
-            let b = rbt * a;
-            tj.dot_times_linear(&b) - tj.times_linear(&w_b.cross(&b))
-        };
-        let j2_times = |a: &V3| tj.times(&(d.s2 * a));
-        // J̇2 ω_b = J̇_task S2 ω_b + J_task Ṡ2 ω_b, Ṡ2 ω_b = M⁻¹J_bωᵀ Λ̇22 ω_b − M⁻¹ Ṁ S2 ω_b
-        let mdot_x2 = c_x2 + ct_x2;
-        let s2dot_w = d.s2dot_times(&mdot_x2);
-        let dj2_w = tj.dot_times(&x2) + tj.times(&s2dot_w);
-        let ydot = tj.times(&x.v); // [ṗ_e; ω_e; q̇3]
-        let ori = orientation_error(&data.ee_r, &r.r_ed, &ydot.fixed_rows::<3>(3).into_owned(), &r.w_ed);
-        let mut y_err = V7::zeros();
-        y_err.fixed_rows_mut::<3>(0).copy_from(&(data.ee_p - r.x_ed[0]));
-        y_err.fixed_rows_mut::<3>(3).copy_from(&ori.e);
-        y_err[6] = x.q[2];
-        let mut yd_dot = V7::zeros();
-        yd_dot.fixed_rows_mut::<3>(0).copy_from(&r.x_ed[1]);
-        yd_dot.fixed_rows_mut::<3>(3).copy_from(&r.w_ed);
-        let mut yd_ddot = V7::zeros();
-        yd_ddot.fixed_rows_mut::<3>(0).copy_from(&r.x_ed[2]);
-        yd_ddot.fixed_rows_mut::<3>(3).copy_from(&r.dw_ed);
-        let mut y_err_dot = V7::zeros();
-        y_err_dot.fixed_rows_mut::<3>(0).copy_from(&(ydot.fixed_rows::<3>(0) - r.x_ed[1]));
-        y_err_dot.fixed_rows_mut::<3>(3).copy_from(&ori.e_dot);
-        y_err_dot[6] = x.v[Q3];
-        let ky = &p.task.ky;
-        let rho = d.rho(&x.v);
-        let z = j3 * rho;
-        let v_g = data.com_velocity;
-        let z_d = yd_dot - j1_times(&v_g) - tj.times(&x2) - ky.component_mul(&y_err);
-        let z_err = z - z_d;
-        let z_d_dot = yd_ddot - j1_times(&com.a_g) - dj1_times(&v_g) - j2_times(&att.w_b_dot_cmd) - dj2_w - ky.component_mul(&y_err_dot);
-        // J3⁻¹ (Assumption 1): LU inverse, its 1-norm condition number; a damped inverse
-        // when ill-conditioned (or singular)
-        let inv = j3.lu().try_inverse();
-        let norm1 = |m: &M7| (0..7).map(|j| m.column(j).abs().sum()).fold(0.0, f64::max);
-        let cond_j3 = inv.as_ref().map_or(f64::INFINITY, |i| norm1(&j3) * norm1(i));
-        let singular = !(cond_j3 <= p.cond_max);
-        let j3inv = match inv {
-            Some(i) if !singular => i,
-            _ => {
-                let lam2 = (norm1(&j3) / p.cond_max).powi(2);
-                (j3.transpose() * j3 + M7::identity() * lam2).try_inverse().unwrap_or_else(M7::zeros) * j3.transpose()
-            }
-        };
-        // u3 = J3ᵀ(Λ_z ż_d + Γ_z z_d − K_z z̃) = Λ33 J3⁻¹ ż_d + (Γ33 − Λ33 J3⁻¹ J̇3) J3⁻¹ z_d − J3ᵀ K_z z̃
-        let w1 = j3inv * z_d;
-        // J̇3 w1 = J̇_task Zᵀ w1 + J_task Żᵀ w1 ; Γ33 w1 = Z C Zᵀ w1 + Z M Żᵀ w1
-        let (zt_w1, zdt_w1) = (d.zt_times(&w1), d.zdot_t_times(&w1));
-        let dj3_w1 = tj.dot_times(&zt_w1) + tj.times(&zdt_w1);
-        let gamma33_w1 = d.z_times(&(data.c * zt_w1 + data.m * zdt_w1));
-        let u3 = d.lambda33 * (j3inv * z_d_dot - j3inv * dj3_w1) + gamma33_w1 - j3.transpose() * (p.task.kz * z_err);
+        let task = task_control(
+            &p.task,
+            p.cond_max,
+            &TaskInputs {
+                data,
+                decoupling: &d,
+                x,
+                reference: &r,
+                a_g: &com.a_g,
+                w_b_dot_cmd: &att.w_b_dot_cmd,
+                x2: &x2,
+                c_x2: &c_x2,
+                ct_x2: &ct_x2,
+            },
+        );
         // (8) and (22): generalized force Tᵀu' = J_gᵀu'1 + J_bωᵀu'2 + Nᵀu'3
         let up1 = r_b * V3::z() * com.u1;
-        let gamma23_rho = d.s2.tr_mul(&(data.c * d.zt_times(&rho))); // Γ23 ρ = S2ᵀ C Zᵀ ρ
+        let gamma23_rho = d.s2.tr_mul(&(data.c * d.zt_times(&task.rho))); // Γ23 ρ = S2ᵀ C Zᵀ ρ
         let gamma23t_w = d.z_times(&ct_x2); // Γ23ᵀ ω_b = Z Cᵀ S2 ω_b
         let up2 = gamma23_rho + att.u2;
-        let up3 = -gamma23t_w + u3;
+        let up3 = -gamma23t_w + task.u3;
         let mut gen = data.jcom.transpose() * up1 + d.n_transpose_times(&up3);
         for k in 0..3 {
             gen[3 + k] += up2[k];
@@ -342,12 +284,7 @@ impl Controller {
             return Err(ControlError::NonFiniteOutput);
         }
         // beyond the paper: invert the actuator lag on thrust and body torques
-        let desired = [gen[2], gen[3], gen[4], gen[5]];
-        let cmd = self.robust.invert(&p.robust, p.sample_time, desired);
-        gen[2] = cmd[0];
-        gen[3] = cmd[1];
-        gen[4] = cmd[2];
-        gen[5] = cmd[3];
+        self.robust.compensate_lag(&p.robust, p.sample_time, &mut gen);
         // saturation to the actuator limits
         let l = &p.limits;
         let mut sat = false;
@@ -362,22 +299,10 @@ impl Controller {
         let thrust = clamp(gen[2], l.thrust_min, l.thrust_max);
         let torque = V3::from_fn(|k, _| clamp(gen[3 + k], -l.torque[k], l.torque[k]));
         let tau = V7::from_fn(|k, _| clamp(gen[6 + k], -l.tau[k], l.tau[k]));
-        // what the actuators will do over the next sample, for the actuator model and observer
-        self.robust.pending_command = [thrust, torque[0], torque[1], torque[2]];
-        if p.robust.observer_gain > 0.0 {
-            // with the lag model on, the actuator model's estimate; otherwise the command itself
-            let pending = self.robust.pending_command;
-            let applied = if p.robust.lag_time_constant > 0.0 { self.robust.applied.unwrap_or(pending) } else { pending };
-            let mut f = V13::zeros();
-            f[2] = applied[0];
-            f[3] = applied[1];
-            f[4] = applied[2];
-            f[5] = applied[3];
-            f.fixed_rows_mut::<7>(6).copy_from(&tau);
-            let u2_applied = d.s2.tr_mul(&f);
-            // Γ22ᵀ ω_b = S2ᵀ Cᵀ S2 ω_b
-            self.robust.pending_rate = d.s2.tr_mul(&ct_x2) - gamma23_rho + u2_applied + self.robust.estimate;
-        }
+        // beyond the paper: what the actuators will do over the next sample, for the actuator
+        // model and the observer (Γ22ᵀ ω_b = S2ᵀ Cᵀ S2 ω_b)
+        self.robust.record_command(&p.robust, thrust, &torque, &tau, &d.s2, || d.s2.tr_mul(&ct_x2) - gamma23_rho);
+        let TaskOut { j3, cond_j3, singular, orientation, y_err, y_err_dot, z_err, z_d, z_d_dot, rho, .. } = task;
         Ok(ControlOutput {
             thrust,
             torque,
@@ -391,7 +316,7 @@ impl Controller {
             reference: r,
             com,
             attitude: att,
-            orientation: ori,
+            orientation,
             y_err,
             y_err_dot,
             z_err,

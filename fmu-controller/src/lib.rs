@@ -1,7 +1,8 @@
 //! `AerialManipulatorController`: the task-space tracking law of Garofalo, Beck, Ott,
 //! eqs (3)–(22), as an FMI 2.0 co-simulation FMU. The law is pure math, testable without
 //! FMI: [`reference`] (27)–(33), [`decoupling`] (3)–(7), [`com_control`] (10)–(13),
-//! [`attitude`] (14)–(16), [`orientation`] (the end-effector error), [`law`] (17)–(22).
+//! [`attitude`] (14)–(16), [`orientation`] (the end-effector error), [`task_control`]
+//! (17)–(20), [`law`] (the assembly (8), (22)), [`robust`] and [`predict`] (beyond the paper).
 
 pub mod attitude;
 pub mod com_control;
@@ -12,6 +13,7 @@ pub mod predict;
 pub mod reference;
 pub mod robust;
 pub mod task;
+pub mod task_control;
 pub mod types;
 pub mod variables;
 

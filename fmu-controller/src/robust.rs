@@ -59,6 +59,47 @@ impl RobustState {
         }
     }
 
+    /// Observer: updates the estimate of the base torque from `p_b = Λ22 ω_b` and subtracts
+    /// it from the attitude loop's `u2` (16) (no-op when the observer is off).
+    pub fn cancel_observed_torque(&mut self, p: &RobustParams, p_b: &V3, u2: &mut V3) {
+        if p.observer_gain > 0.0 {
+            let p0 = *self.p0.get_or_insert(*p_b);
+            self.estimate = (p_b - p0 - self.integral) * p.observer_gain;
+            *u2 -= self.estimate;
+        }
+    }
+
+    /// Lag compensation: replaces thrust and body torques (entries 2..6 of the generalized
+    /// force) by the commands that bring the applied values there in one sample.
+    pub fn compensate_lag(&self, p: &RobustParams, h: f64, gen: &mut V13) {
+        let desired = [gen[2], gen[3], gen[4], gen[5]];
+        let cmd = self.invert(p, h, desired);
+        gen[2] = cmd[0];
+        gen[3] = cmd[1];
+        gen[4] = cmd[2];
+        gen[5] = cmd[3];
+    }
+
+    /// Records the commands sent (held over the next sample) and, with the observer on, the
+    /// rate its integral takes: `Γ22ᵀ ω_b − Γ23 ρ` (`free_rate`, formed only then) plus the applied `u'2`
+    /// (`S2ᵀ` of the applied generalized force: the actuator model's estimate with the lag
+    /// model on, the commands otherwise) plus the estimate.
+    pub fn record_command(&mut self, p: &RobustParams, thrust: f64, torque: &V3, tau: &V7, s2: &M13x3, free_rate: impl FnOnce() -> V3) {
+        self.pending_command = [thrust, torque[0], torque[1], torque[2]];
+        if p.observer_gain > 0.0 {
+            let pending = self.pending_command;
+            let applied = if p.lag_time_constant > 0.0 { self.applied.unwrap_or(pending) } else { pending };
+            let mut f = V13::zeros();
+            f[2] = applied[0];
+            f[3] = applied[1];
+            f[4] = applied[2];
+            f[5] = applied[3];
+            f.fixed_rows_mut::<7>(6).copy_from(tau);
+            let u2_applied = s2.tr_mul(&f);
+            self.pending_rate = free_rate() + u2_applied + self.estimate;
+        }
+    }
+
     /// The inverse of the discrete lag: the command that brings the applied value to `u` in
     /// one sample of length `h`.
     pub fn invert(&self, p: &RobustParams, h: f64, u: [f64; 4]) -> [f64; 4] {

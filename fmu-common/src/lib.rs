@@ -4,7 +4,7 @@
 
 use dynamics::scenario::{self, Limits};
 use dynamics::spatial::{Mat3, Vec3};
-use dynamics::AerialManipulator;
+use dynamics::{AerialManipulator, AerialManipulatorState};
 use fmi_export::model_description::{Description, ModelInfo, Table, Var, Vr};
 use fmi_export::Values;
 use nalgebra::SVector;
@@ -104,4 +104,159 @@ pub fn read_limits(v: &Values, r: &LimitVrs) -> Result<Limits, String> {
         return Err(format!("parameter limits.thrustMin ({}) exceeds limits.thrustMax ({})", l.thrust_min, l.thrust_max));
     }
     Ok(l)
+}
+
+/// Largest `max|RᵀR − I|` (and `|det R − 1|`) for a matrix to count as a rotation, wherever a
+/// rotation is given (parameters, inputs): loose enough for a rotation that went through
+/// another tool's arithmetic or a text file, tight enough that orthonormalising changes it
+/// only by that much.
+pub const ROTATION_TOLERANCE: f64 = 1e-6;
+
+/// `Ok` when `r` is a rotation to [`ROTATION_TOLERANCE`]; else a message naming `what`
+/// (e.g. "input base.R").
+pub fn check_rotation(what: &str, r: &Mat3) -> Result<(), String> {
+    let orth = (r.transpose() * r - Mat3::identity()).amax();
+    let det = r.determinant();
+    if orth <= ROTATION_TOLERANCE && (det - 1.0).abs() <= ROTATION_TOLERANCE {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what} is not a rotation matrix: max|R^T R - I| = {orth:.3e}, det(R) = {det:.6} (needs <= {ROTATION_TOLERANCE:e} and 1 ± {ROTATION_TOLERANCE:e})"
+        ))
+    }
+}
+
+/// Which side of the connection a shared block is declared for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// The FMU computes it (plant: state; controller: commands).
+    Output,
+    /// The FMU receives it (controller: state; plant: commands).
+    Input,
+}
+
+/// The state the plant outputs and the controller receives, under the same names:
+/// `base.position[k]`, `base.R[i,j]`, `base.velocity[k]`, `base.omega[k]` (body frame),
+/// `q[k]`, `qd[k]`. Start values: the hover state of the scenario.
+#[derive(Clone, Debug)]
+pub struct StateVrs {
+    pub base_position: Vr,
+    pub base_r: Vr,
+    pub base_velocity: Vr,
+    pub base_omega: Vr,
+    pub q: Vr,
+    pub qd: Vr,
+}
+
+const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+impl StateVrs {
+    pub fn add(t: &mut Table, side: Side) -> StateVrs {
+        let var = |n: &str, u: &str, d: &str| {
+            let v = Var::real(n).unit(u).describe(d);
+            match side {
+                Side::Output => v.output(),
+                Side::Input => v.input(),
+            }
+        };
+        StateVrs {
+            base_position: t.add_vector(var("base.position", "m", "Helicopter (base) origin, world frame"), &scenario::HOVER_BASE_POSITION),
+            base_r: t.add_matrix(var("base.R", "1", "Base rotation body -> world"), &I3),
+            base_velocity: t.add_vector(var("base.velocity", "m/s", "Base origin velocity, body frame"), &[0.0; 3]),
+            base_omega: t.add_vector(var("base.omega", "rad/s", "Base angular velocity, body frame"), &[0.0; 3]),
+            q: t.add_vector(var("q", "rad", "Joint angles"), &scenario::hover_q()),
+            qd: t.add_vector(var("qd", "rad/s", "Joint rates"), &[0.0; 7]),
+        }
+    }
+
+    /// `(first value reference, count)` of each variable, in declaration order.
+    pub fn blocks(&self) -> [(Vr, u32); 6] {
+        [(self.base_position, 3), (self.base_r, 9), (self.base_velocity, 3), (self.base_omega, 3), (self.q, 7), (self.qd, 7)]
+    }
+
+    /// The 32 value references in declaration order.
+    pub fn all(&self) -> Vec<Vr> {
+        self.blocks().iter().flat_map(|&(vr, n)| vr..vr + n).collect()
+    }
+
+    /// The state in the values; `base.R` must be a rotation ([`check_rotation`]).
+    pub fn read(&self, v: &Values) -> Result<AerialManipulatorState, String> {
+        let r = m3(v, self.base_r);
+        check_rotation("input base.R", &r)?;
+        let mut vel = SVector::<f64, 13>::zeros();
+        vel.fixed_rows_mut::<3>(0).copy_from(&v3(v, self.base_velocity));
+        vel.fixed_rows_mut::<3>(3).copy_from(&v3(v, self.base_omega));
+        vel.fixed_rows_mut::<7>(6).copy_from_slice(v.reals(self.qd, 7));
+        Ok(AerialManipulatorState { p: v3(v, self.base_position), r, q: SVector::from_column_slice(v.reals(self.q, 7)), v: vel })
+    }
+
+    pub fn write(&self, v: &mut Values, x: &AerialManipulatorState) {
+        put3(v, self.base_position, &x.p);
+        put_m3(v, self.base_r, &x.r);
+        put3(v, self.base_velocity, &x.v_b());
+        put3(v, self.base_omega, &x.omega_b());
+        v.reals_mut(self.q, 7).copy_from_slice(x.q.as_slice());
+        v.reals_mut(self.qd, 7).copy_from_slice(x.v.fixed_rows::<7>(6).as_slice());
+    }
+}
+
+/// The actuator commands the controller outputs and the plant receives: `thrust` (body z),
+/// `torque[k]` (body frame), `tau[k]`.
+#[derive(Clone, Debug)]
+pub struct CommandVrs {
+    pub thrust: Vr,
+    pub torque: Vr,
+    pub tau: Vr,
+}
+
+/// Thrust, body torques and joint torques.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Commands {
+    pub thrust: f64,
+    pub torque: Vec3,
+    pub tau: SVector<f64, 7>,
+}
+
+impl CommandVrs {
+    /// The outputs' dependencies (`depends`: the controller's inputs) are declared by the
+    /// caller through `out`.
+    pub fn add(t: &mut Table, side: Side, out: impl Fn(Var) -> Var) -> CommandVrs {
+        let var = |n: &str, d: &str| {
+            let v = Var::real(n).unit("N.m").describe(d);
+            match side {
+                Side::Output => out(v.output()),
+                Side::Input => v.input().start(0.0),
+            }
+        };
+        let (thrust_d, torque_d, tau_d) = match side {
+            Side::Output => {
+                ("Thrust command (saturated)", "Body torque command, body frame (saturated)", "Joint torque commands (saturated)")
+            }
+            Side::Input => (
+                "Thrust along body z (clamped to [limits.thrustMin, limits.thrustMax])",
+                "Body torque on the helicopter, body frame (clamped to ±limits.torque)",
+                "Joint torques (clamped to ±limits.tau)",
+            ),
+        };
+        CommandVrs {
+            thrust: t.add(var("thrust", thrust_d).unit("N")),
+            torque: t.add_vector(var("torque", torque_d), &[0.0; 3]),
+            tau: t.add_vector(var("tau", tau_d), &[0.0; 7]),
+        }
+    }
+
+    /// The 11 value references in declaration order.
+    pub fn all(&self) -> Vec<Vr> {
+        std::iter::once(self.thrust).chain(self.torque..self.torque + 3).chain(self.tau..self.tau + 7).collect()
+    }
+
+    pub fn read(&self, v: &Values) -> Commands {
+        Commands { thrust: v.real[self.thrust as usize], torque: v3(v, self.torque), tau: SVector::from_column_slice(v.reals(self.tau, 7)) }
+    }
+
+    pub fn write(&self, v: &mut Values, c: &Commands) {
+        v.real[self.thrust as usize] = c.thrust;
+        put3(v, self.torque, &c.torque);
+        v.reals_mut(self.tau, 7).copy_from_slice(c.tau.as_slice());
+    }
 }

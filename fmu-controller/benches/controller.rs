@@ -64,21 +64,12 @@ fn bench_fmi(c: &mut Criterion, x: &AerialManipulatorState) {
     use fmi_export::{api, Context, Instance, Logger};
     use fmu_controller::ControllerFmu;
     let r = fmu_controller::vrs();
-    let mut vrs = Vec::new();
-    let mut vals = Vec::new();
-    let mut put = |vr: u32, xs: &[f64]| {
-        for (k, v) in xs.iter().enumerate() {
-            vrs.push(vr + k as u32);
-            vals.push(*v);
-        }
-    };
-    put(r.base_position, x.p.as_slice());
-    put(r.base_r, x.r.transpose().as_slice()); // row-major
-    put(r.base_velocity, &x.v.as_slice()[0..3]);
-    put(r.base_omega, &x.v.as_slice()[3..6]);
-    put(r.q, x.q.as_slice());
-    put(r.qd, &x.v.as_slice()[6..13]);
-    let out_vrs: Vec<u32> = (0..1).map(|k| r.thrust + k).chain((0..3).map(|k| r.torque + k)).chain((0..7).map(|k| r.tau + k)).collect();
+    // the measured state as the shared interface writes it
+    let mut values = fmi_export::Values::from_table(&<ControllerFmu as fmi_export::FmuModel>::description().table);
+    r.state.write(&mut values, x);
+    let vrs = r.state.all();
+    let vals: Vec<f64> = vrs.iter().map(|&vr| values.real[vr as usize]).collect();
+    let out_vrs = r.commands.all();
     let mut out = vec![0.0; out_vrs.len()];
     for (label, predict, read_first) in [
         ("controller co-simulation step, feedthrough (set inputs, get commands, fmi2DoStep 1 ms)", true, true),

@@ -17,13 +17,11 @@ pub mod task_control;
 pub mod types;
 pub mod variables;
 
-use dynamics::spatial::{Mat3, Vec3};
 use dynamics::AerialManipulatorState;
 use fmi_export::model_description::{Description, Vr};
 use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
-use fmu_common::v3;
+use fmu_common::{v3, Commands};
 use law::{ControlOutput, Controller, ControllerParams};
-use nalgebra::SVector;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 use types::*;
@@ -44,7 +42,7 @@ fn statics() -> &'static (Description, Vrs) {
             20.0,
             1e-3,
         );
-        fmu_common::describe(info, variables::table())
+        fmu_common::describe(info, Vrs::table())
     })
 }
 
@@ -103,33 +101,16 @@ pub fn build_controller(v: &Values, resources: Option<&std::path::Path>) -> Resu
     Ok((c, source))
 }
 
-/// The measured state from the inputs.
+/// The measured state from the inputs (`base.R` must be a rotation).
 pub fn state(v: &Values) -> Result<AerialManipulatorState, String> {
-    let r = vrs();
-    let rb = fmu_common::m3(v, r.base_r);
-    let orth = (rb.transpose() * rb - Mat3::identity()).amax();
-    if !(orth <= 1e-6) || !(rb.determinant() > 0.0) {
-        return Err(format!("input base.R is not a rotation matrix (max|R^T R - I| = {orth:.2e}, det = {:.4})", rb.determinant()));
-    }
-    let mut vel = SVector::<f64, 13>::zeros();
-    vel.fixed_rows_mut::<3>(0).copy_from(&v3(v, r.base_velocity));
-    vel.fixed_rows_mut::<3>(3).copy_from(&v3(v, r.base_omega));
-    vel.fixed_rows_mut::<7>(6).copy_from_slice(v.reals(r.qd, 7));
-    Ok(AerialManipulatorState {
-        p: Vec3::from(v.array::<3>(r.base_position)),
-        r: rb,
-        q: SVector::from_column_slice(v.reals(r.q, 7)),
-        v: vel,
-    })
+    vrs().state.read(v)
 }
 
 /// Writes every output of one evaluation.
 pub fn write_outputs(v: &mut Values, o: &ControlOutput, estimate: &V3) {
     let r = vrs();
     v.set_reals(r.robust_torque_estimate, estimate.as_slice());
-    v.real[r.thrust as usize] = o.thrust;
-    v.set_reals(r.torque, o.torque.as_slice());
-    v.set_reals(r.tau, o.tau.as_slice());
+    r.commands.write(v, &Commands { thrust: o.thrust, torque: o.torque, tau: o.tau });
     v.real[r.raw_thrust as usize] = o.generalized[2];
     v.set_reals(r.raw_torque, &o.generalized.as_slice()[3..6]);
     v.set_reals(r.raw_tau, &o.generalized.as_slice()[6..13]);
@@ -299,9 +280,10 @@ impl ControllerFmu {
     fn command(v: &Values) -> V13 {
         let r = vrs();
         let mut u = V13::zeros();
-        u[2] = v.real[r.thrust as usize];
-        u.fixed_rows_mut::<3>(3).copy_from_slice(v.reals(r.torque, 3));
-        u.fixed_rows_mut::<7>(6).copy_from_slice(v.reals(r.tau, 7));
+        let c = r.commands.read(v);
+        u[2] = c.thrust;
+        u.fixed_rows_mut::<3>(3).copy_from(&c.torque);
+        u.fixed_rows_mut::<7>(6).copy_from(&c.tau);
         u
     }
 
@@ -356,9 +338,7 @@ impl ControllerFmu {
     /// Whether every input is exactly 0.
     fn inputs_all_zero(v: &Values) -> bool {
         let r = vrs();
-        [(r.base_position, 3), (r.base_r, 9), (r.base_velocity, 3), (r.base_omega, 3), (r.q, 7), (r.qd, 7)]
-            .iter()
-            .all(|&(vr, n)| v.reals(vr, n).iter().all(|x| *x == 0.0))
+        r.state.blocks().iter().all(|&(vr, n)| v.reals(vr, n as usize).iter().all(|x| *x == 0.0))
     }
 
     /// Brings the robustification's state (actuator model, observer) to time `t` under the
@@ -392,10 +372,10 @@ impl ControllerFmu {
         let (t_law, x) = if (predicting || probing) && t > base.time {
             self.advance_robust(base.time);
             let r = vrs();
-            let (thrust, torque, tau) = (v.real[r.thrust as usize], v3(v, r.torque), V7::from_column_slice(v.reals(r.tau, 7)));
+            let c = r.commands.read(v);
             let ctl = self.ctl.as_mut().expect("controller built at initialization");
             let x = ctl
-                .predict(&base.x, t - base.time, thrust, &torque, &tau, &self.residual)
+                .predict(&base.x, t - base.time, c.thrust, &c.torque, &c.tau, &self.residual)
                 .map_err(|e| format!("at t = {t} s (sampling.predict, from the state of t = {} s): {e}", base.time))?;
             self.predicted = Some(Prediction {
                 time: t,

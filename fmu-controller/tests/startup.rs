@@ -21,16 +21,11 @@ fn initialized(hold: Option<i32>) -> Instance<ControllerFmu> {
 }
 
 fn inputs() -> Vec<u32> {
-    let r = vrs();
-    [(r.base_position, 3), (r.base_r, 9), (r.base_velocity, 3), (r.base_omega, 3), (r.q, 7), (r.qd, 7)]
-        .iter()
-        .flat_map(|&(vr, n)| vr..vr + n)
-        .collect()
+    vrs().state.all()
 }
 
 fn commands() -> Vec<u32> {
-    let r = vrs();
-    std::iter::once(r.thrust).chain(r.torque..r.torque + 3).chain(r.tau..r.tau + 7).collect()
+    vrs().commands.all()
 }
 
 fn get(i: &mut Instance<ControllerFmu>, vrs: &[u32]) -> Result<Vec<f64>, String> {
@@ -95,7 +90,7 @@ fn without_a_hold_zeros_are_an_error_naming_the_variable() {
 #[test]
 fn other_invalid_inputs_are_an_error_at_once() {
     let mut ctl = initialized(None);
-    ctl.set_real(&[vrs().base_r], &[2.0]).unwrap();
+    ctl.set_real(&[vrs().state.base_r], &[2.0]).unwrap();
     let e = get(&mut ctl, &commands()).unwrap_err();
     assert!(e.contains("input base.R is not a rotation matrix"), "{e}");
 }

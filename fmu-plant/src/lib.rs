@@ -5,7 +5,6 @@
 pub mod plant;
 pub mod variables;
 
-use dynamics::spatial::Mat3;
 use dynamics::AerialManipulatorState;
 use fmi_export::model_description::Description;
 use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
@@ -30,7 +29,7 @@ fn statics() -> &'static (Description, Vrs) {
             20.0,
             1e-3,
         );
-        fmu_common::describe(info, variables::table())
+        fmu_common::describe(info, Vrs::table())
     })
 }
 
@@ -41,10 +40,11 @@ pub fn vrs() -> &'static Vrs {
 /// Reads the inputs.
 pub fn inputs(v: &Values) -> Inputs {
     let r = vrs();
+    let c = r.commands.read(v);
     Inputs {
-        thrust: v.real[r.thrust as usize],
-        torque: v3(v, r.torque),
-        tau: SVector::from_column_slice(v.reals(r.tau, 7)),
+        thrust: c.thrust,
+        torque: c.torque,
+        tau: c.tau,
         base_force: v3(v, r.base_force),
         base_moment: v3(v, r.base_moment),
         ee_force: v3(v, r.ee_force),
@@ -57,13 +57,7 @@ pub fn build_plant(v: &Values, resources: Option<&std::path::Path>) -> Result<(P
     let r = vrs();
     let (model, source) = fmu_common::load_robot(v, &r.robot, resources)?;
     let rb = m3(v, r.base0_r);
-    let orth = (rb.transpose() * rb - Mat3::identity()).amax();
-    let det = rb.determinant();
-    if !(orth <= 1e-9) || !((det - 1.0).abs() <= 1e-9) {
-        return Err(format!(
-            "parameter base0.R is not a rotation matrix: max|R^T R - I| = {orth:.3e}, det(R) = {det:.6} (needs <= 1e-9 and 1)"
-        ));
-    }
+    fmu_common::check_rotation("parameter base0.R", &rb)?;
     let limits = fmu_common::read_limits(v, &r.limits)?;
     let mut rotors = Vec::new();
     if v.boolean[r.gyroscope as usize] {
@@ -133,12 +127,7 @@ impl PlantFmu {
         let r = vrs();
         let o = self.plant().outputs();
         let x = self.plant().x;
-        put3(v, r.base_position, &x.p);
-        put_m3(v, r.base_r, &x.r);
-        put3(v, r.base_velocity, &x.v_b());
-        put3(v, r.base_omega, &x.omega_b());
-        v.reals_mut(r.q, 7).copy_from_slice(x.q.as_slice());
-        v.reals_mut(r.qd, 7).copy_from_slice(x.v.fixed_rows::<7>(6).as_slice());
+        r.state.write(v, &x);
         put3(v, r.com_position, &o.com);
         put3(v, r.com_velocity, &o.com_velocity);
         put3(v, r.ee_position, &o.ee_position);

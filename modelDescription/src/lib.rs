@@ -1,6 +1,7 @@
 //! FMI 2.0 model descriptions generated from the variable table the FMU code dispatches on
 //! (so the XML and the code cannot drift).
 
+mod declare;
 pub mod table;
 pub mod xml;
 

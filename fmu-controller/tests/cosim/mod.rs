@@ -77,14 +77,14 @@ impl Loop {
     /// inputs such as an external wrench) set in initialization mode.
     pub fn configured(master: Master, h: f64, ctl_bools: &[(u32, bool)], plant_reals: &[(u32, f64)]) -> Loop {
         let (p, c) = (fmu_plant::vrs(), fmu_controller::vrs());
-        let state_of = |b: &[u32; 6]| refs(&[(b[0], 3), (b[1], 9), (b[2], 3), (b[3], 3), (b[4], 7), (b[5], 7)]);
         let mut l = Loop {
             plant: instance::<PlantFmu>(&[], plant_reals),
             ctl: instance::<ControllerFmu>(ctl_bools, &[]),
-            p_out: state_of(&[p.base_position, p.base_r, p.base_velocity, p.base_omega, p.q, p.qd]),
-            c_in: state_of(&[c.base_position, c.base_r, c.base_velocity, c.base_omega, c.q, c.qd]),
-            c_out: refs(&[(c.thrust, 1), (c.torque, 3), (c.tau, 7)]),
-            p_in: refs(&[(p.thrust, 1), (p.torque, 3), (p.tau, 7)]),
+            // the shared interface, by the same declaration on both sides
+            p_out: p.state.all(),
+            c_in: c.state.all(),
+            c_out: c.commands.all(),
+            p_in: p.commands.all(),
             p_ee: refs(&[(p.ee_position, 3)]),
             state: vec![0.0; 32],
             cmd: vec![0.0; 11],

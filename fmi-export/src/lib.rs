@@ -42,6 +42,33 @@ pub fn model_info(identifier: &str, name: &str, description: &str, stop: f64, st
     }
 }
 
+/// A model's static description and value references, built once from its
+/// [`variables!`](model_description::variables) struct: defines
+/// `fn statics() -> &'static (Description, Vrs)`, `pub fn vrs() -> &'static Vrs` and
+/// `fn description() -> &'static Description` for the [`FmuModel`] impl to return.
+#[macro_export]
+macro_rules! described {
+    ($vrs:ty, identifier: $id:expr, description: $desc:expr, stop: $stop:expr, step: $step:expr $(,)?) => {
+        fn statics() -> &'static ($crate::model_description::Description, $vrs) {
+            static D: std::sync::OnceLock<($crate::model_description::Description, $vrs)> = std::sync::OnceLock::new();
+            D.get_or_init(|| {
+                let (table, vrs) = <$vrs>::table();
+                let info = $crate::model_info($id, $id, $desc, $stop, $step);
+                ($crate::model_description::Description::new(info, table).expect("the variable table is valid"), vrs)
+            })
+        }
+
+        /// The value references of every variable.
+        pub fn vrs() -> &'static $vrs {
+            &statics().1
+        }
+
+        fn description() -> &'static $crate::model_description::Description {
+            &statics().0
+        }
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::api::file_uri_to_path;

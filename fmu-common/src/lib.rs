@@ -5,14 +5,9 @@
 use dynamics::scenario::{self, Limits};
 use dynamics::spatial::{Mat3, Vec3};
 use dynamics::{AerialManipulator, AerialManipulatorState};
-use fmi_export::model_description::{Description, ModelInfo, Table, Var, Vr};
+use fmi_export::model_description::{Table, Var, Vr};
 use fmi_export::Values;
 use nalgebra::SVector;
-
-/// `Description` and the value references of a table, built once.
-pub fn describe<V>(info: ModelInfo, (table, vrs): (Table, V)) -> (Description, V) {
-    (Description::new(info, table).expect("the variable table is valid"), vrs)
-}
 
 pub fn v3(v: &Values, vr: Vr) -> Vec3 {
     Vec3::from(v.array::<3>(vr))

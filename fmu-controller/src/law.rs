@@ -5,7 +5,6 @@
 use crate::attitude::{attitude_control, AttitudeGains, AttitudeOut};
 use crate::com_control::{com_control, ComGains, ComOut};
 use crate::decoupling::{decouple, decouple_closed_form, Decoupling};
-use crate::orientation::OrientationError;
 use crate::predict::{predict, Actuation, PredictError};
 use crate::reference::{RefSample, ReferenceParams};
 use crate::robust::{RobustParams, RobustState};
@@ -72,25 +71,15 @@ pub struct ControlOutput {
     /// The generalized force `Tᵀu' = [f e3; μ; τ]` before saturation (entries 0, 1 vanish).
     pub generalized: V13,
     pub saturated: bool,
-    pub singular: bool,
     pub thrust_guard: bool,
     pub heading_guard: bool,
-    pub cond_j3: f64,
     pub reference: RefSample,
+    /// What each loop produced: (10)–(13), (14)–(16), (17)–(20).
     pub com: ComOut,
     pub attitude: AttitudeOut,
-    pub orientation: OrientationError,
-    /// Task error `ỹ`, its rate, `z̃`, `z_d`, `ż_d`, `ρ`.
-    pub y_err: V7,
-    pub y_err_dot: V7,
-    pub z_err: V7,
-    pub z_d: V7,
-    pub z_d_dot: V7,
-    pub rho: V7,
+    pub task: TaskOut,
     pub ee_position: V3,
     pub ee_r: M3,
-    /// `J3` (its conditioning is reported).
-    pub j3: M7,
 }
 
 /// The task-space matrices of (17)–(19) in dense form (diagnostics and tests; the law
@@ -302,30 +291,20 @@ impl Controller {
         // beyond the paper: what the actuators will do over the next sample, for the actuator
         // model and the observer (Γ22ᵀ ω_b = S2ᵀ Cᵀ S2 ω_b)
         self.robust.record_command(&p.robust, thrust, &torque, &tau, &d.s2, || d.s2.tr_mul(&ct_x2) - gamma23_rho);
-        let TaskOut { j3, cond_j3, singular, orientation, y_err, y_err_dot, z_err, z_d, z_d_dot, rho, .. } = task;
         Ok(ControlOutput {
             thrust,
             torque,
             tau,
             generalized: gen,
             saturated: sat,
-            singular,
             thrust_guard: com.thrust_guard,
             heading_guard: com.heading_guard,
-            cond_j3,
             reference: r,
             com,
             attitude: att,
-            orientation,
-            y_err,
-            y_err_dot,
-            z_err,
-            z_d,
-            z_d_dot,
-            rho,
+            task,
             ee_position: data.ee_p,
             ee_r: data.ee_r,
-            j3,
         })
     }
 }

@@ -23,32 +23,15 @@ use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
 use fmu_common::{v3, Commands};
 use law::{ControlOutput, Controller, ControllerParams};
 use std::path::PathBuf;
-use std::sync::OnceLock;
 use types::*;
 use variables::Vrs;
 
 pub const MODEL_IDENTIFIER: &str = "AerialManipulatorController";
 
-fn statics() -> &'static (Description, Vrs) {
-    static D: OnceLock<(Description, Vrs)> = OnceLock::new();
-    D.get_or_init(|| {
-        let info = fmi_export::model_info(
-            MODEL_IDENTIFIER,
-            "AerialManipulatorController",
-            "Task-space tracking control for underactuated aerial manipulators (Garofalo, Beck, Ott): \
+fmi_export::described!(Vrs, identifier: MODEL_IDENTIFIER, description: "Task-space tracking control for underactuated aerial manipulators (Garofalo, Beck, Ott): \
              inertial decoupling, CoM control, geometric attitude control, end-effector pose + q3 task control, \
              eqs (3)-(22), with the reference (27)-(33). Outputs follow the inputs (direct feedthrough); read one step later \
-             (Jacobi masters), they are the law for the state predicted to the current time (sampling.predict).",
-            20.0,
-            1e-3,
-        );
-        fmu_common::describe(info, Vrs::table())
-    })
-}
-
-pub fn vrs() -> &'static Vrs {
-    &statics().1
-}
+             (Jacobi masters), they are the law for the state predicted to the current time (sampling.predict).", stop: 20.0, step: 1e-3);
 
 fn diag3(v: &Values, vr: Vr) -> M3 {
     M3::from_diagonal(&v3(v, vr))
@@ -117,13 +100,13 @@ pub fn write_outputs(v: &mut Values, o: &ControlOutput, estimate: &V3) {
     v.set_reals(r.err_com, o.com.x_err.as_slice());
     v.set_reals(r.err_r, o.attitude.e_r.as_slice());
     v.set_reals(r.err_omega, o.attitude.w_err.as_slice());
-    v.set_reals(r.err_y, o.y_err.as_slice());
-    v.set_reals(r.err_z, o.z_err.as_slice());
-    v.set_reals(r.err_ee_position, &o.y_err.as_slice()[0..3]);
-    v.real[r.err_ee_angle as usize] = o.orientation.angle;
-    v.real[r.j3_cond as usize] = o.cond_j3;
+    v.set_reals(r.err_y, o.task.y_err.as_slice());
+    v.set_reals(r.err_z, o.task.z_err.as_slice());
+    v.set_reals(r.err_ee_position, &o.task.y_err.as_slice()[0..3]);
+    v.real[r.err_ee_angle as usize] = o.task.orientation.angle;
+    v.real[r.j3_cond as usize] = o.task.cond_j3;
     v.boolean[r.flag_saturated as usize] = o.saturated;
-    v.boolean[r.flag_singular as usize] = o.singular;
+    v.boolean[r.flag_singular as usize] = o.task.singular;
     v.boolean[r.flag_zero_thrust as usize] = o.thrust_guard;
     v.boolean[r.flag_heading as usize] = o.heading_guard;
     v.set_reals(r.ref_ee_position, o.reference.x_ed[0].as_slice());
@@ -135,6 +118,7 @@ pub fn write_outputs(v: &mut Values, o: &ControlOutput, estimate: &V3) {
 /// The FMU: the law, evaluated whenever the outputs are read after an input changed or
 /// the time advanced, for the state of the time the inputs were set, or predicted from it
 /// to the current time (`sampling.predict`).
+#[derive(Default)]
 pub struct ControllerFmu {
     resources: Option<PathBuf>,
     ctl: Option<Controller>,
@@ -397,8 +381,8 @@ impl ControllerFmu {
         self.advance_robust(t_law);
         let ctl = self.ctl.as_mut().expect("controller built at initialization");
         let o = ctl.evaluate(t_law, &x).map_err(|e| format!("at t = {t_law} s: {e}"))?;
-        if o.singular && !self.singular {
-            log.warning(&format!("t = {t_law:.3} s: cond(J3) = {:.3e} exceeds guard.condMax; using a damped inverse", o.cond_j3));
+        if o.task.singular && !self.singular {
+            log.warning(&format!("t = {t_law:.3} s: cond(J3) = {:.3e} exceeds guard.condMax; using a damped inverse", o.task.cond_j3));
         }
         if (o.thrust_guard || o.heading_guard) && !self.zero_thrust {
             log.warning(&format!("t = {t_law:.3} s: |f_d| below guard.thrustFloor or heading parallel to thrust; b3d/b2d held"));
@@ -406,7 +390,7 @@ impl ControllerFmu {
         if o.saturated && !self.saturated {
             log.info(&format!("t = {t_law:.3} s: commands saturated to the actuator limits"));
         }
-        self.singular = o.singular;
+        self.singular = o.task.singular;
         self.zero_thrust = o.thrust_guard || o.heading_guard;
         self.saturated = o.saturated;
         write_outputs(v, &o, &ctl.robust.estimate);
@@ -452,26 +436,11 @@ impl FmuModel for ControllerFmu {
     const OUTPUTS_AFTER_STEP_ARE_LAZY: bool = true;
 
     fn description() -> &'static Description {
-        &statics().0
+        description()
     }
 
     fn new(ctx: &Context) -> Result<Self, String> {
-        Ok(ControllerFmu {
-            resources: ctx.resources.clone(),
-            ctl: None,
-            built_from: None,
-            singular: false,
-            zero_thrust: false,
-            saturated: false,
-            robust_time: None,
-            predicted: None,
-            residual: V13::zeros(),
-            order: OrderDetector::default(),
-            valid_seen: false,
-            steps: 0,
-            start_time: 0.0,
-            holding: false,
-        })
+        Ok(ControllerFmu { resources: ctx.resources.clone(), ..Default::default() })
     }
 
     fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String> {

@@ -30,7 +30,7 @@ fn sampled_nominal_run_tracks_the_end_effector() {
                 (out.ee_position - out.reference.x_ed[0]).norm(),
                 out.com.x_err.norm(),
                 out.attitude.e_r.norm(),
-                out.cond_j3
+                out.task.cond_j3
             );
         }
         let u = Inputs { thrust: out.thrust, torque: out.torque, tau: out.tau, ..Default::default() };

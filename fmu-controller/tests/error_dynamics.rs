@@ -52,8 +52,8 @@ fn closed_loop_errors_follow_the_error_dynamics_23() {
         log.push(Log {
             w_err: o.attitude.w_err,
             e_r: o.attitude.e_r,
-            y_err: o.y_err,
-            z_err: o.z_err,
+            y_err: o.task.y_err,
+            z_err: o.task.z_err,
             lambda_z,
             gamma_z,
             accel_mismatch: mismatch,

@@ -169,7 +169,7 @@ fn task_jacobian_derivative_matches_fd_and_body_force_is_along_z() {
         let j2 = fd(&x, &mut |s| ctl.task_matrices(s).unwrap().j2);
         let tm = ctl.task_matrices(&x).unwrap();
         let out = ctl.evaluate(t, &x).unwrap();
-        assert!((out.j3 - tm.j3).norm() < 1e-13 * tm.j3.norm());
+        assert!((out.task.j3 - tm.j3).norm() < 1e-13 * tm.j3.norm());
         // J1 = [I3; 0; 0]: a pure CoM translation moves the end-effector rigidly, so J̇1 = 0
         let mut i3 = M7x3::zeros();
         i3.fixed_view_mut::<3, 3>(0, 0).copy_from(&Mat3::identity());
@@ -322,8 +322,8 @@ fn vector_form_of_the_law_equals_the_dense_form() {
         assert!((u2 - o.attitude.u2).norm() < 1e-10 * u2.norm().max(1.0));
         // (18), (20)
         let rho = d.rho(&x.v);
-        let z_d = o.z_d;
-        let mut y_err_dot = o.y_err_dot;
+        let z_d = o.task.z_d;
+        let mut y_err_dot = o.task.y_err_dot;
         let ky = ctl.params.task.ky;
         y_err_dot.component_mul_assign(&ky);
         let r = &o.reference;
@@ -331,12 +331,12 @@ fn vector_form_of_the_law_equals_the_dense_form() {
         ydd.fixed_rows_mut::<3>(0).copy_from(&r.x_ed[2]);
         ydd.fixed_rows_mut::<3>(3).copy_from(&r.dw_ed);
         let z_d_dot = ydd - tm.j1 * o.com.a_g - tm.dj1 * v_g - tm.j2 * o.attitude.w_b_dot_cmd - tm.dj2 * w_b - y_err_dot;
-        assert!((z_d_dot - o.z_d_dot).norm() < 1e-9 * z_d_dot.norm().max(1.0), "{:e}", (z_d_dot - o.z_d_dot).norm());
+        assert!((z_d_dot - o.task.z_d_dot).norm() < 1e-9 * z_d_dot.norm().max(1.0), "{:e}", (z_d_dot - o.task.z_d_dot).norm());
         // (19) and (22) dense
         let ji = tm.j3.try_inverse().unwrap();
         let lz = ji.transpose() * tm.lambda33 * ji;
         let gz = ji.transpose() * (tm.gamma33 - tm.lambda33 * ji * tm.dj3) * ji;
-        let u3 = tm.j3.transpose() * (lz * z_d_dot + gz * z_d - ctl.params.task.kz * o.z_err);
+        let u3 = tm.j3.transpose() * (lz * z_d_dot + gz * z_d - ctl.params.task.kz * o.task.z_err);
         let up1 = x.r * Vec3::z() * o.com.u1;
         let up2 = d.gamma23 * rho + u2;
         let up3 = -d.gamma23.transpose() * w_b + u3;

@@ -12,30 +12,13 @@ use fmu_common::{m3, put3, put_m3, v3};
 use nalgebra::SVector;
 use plant::{Clamped, Inputs, Plant, PlantParams, Rotor};
 use std::path::PathBuf;
-use std::sync::OnceLock;
 use variables::Vrs;
 
 pub const MODEL_IDENTIFIER: &str = "AerialManipulatorPlant";
 
-fn statics() -> &'static (Description, Vrs) {
-    static D: OnceLock<(Description, Vrs)> = OnceLock::new();
-    D.get_or_init(|| {
-        let info = fmi_export::model_info(
-            MODEL_IDENTIFIER,
-            "AerialManipulatorPlant",
-            "Helicopter carrying a 7-DoF KUKA LWR 4+: floating-base rigid-body dynamics (world-frame ABA), \
+fmi_export::described!(Vrs, identifier: MODEL_IDENTIFIER, description: "Helicopter carrying a 7-DoF KUKA LWR 4+: floating-base rigid-body dynamics (world-frame ABA), \
              RK4 on SE(3) x R^7, thrust/torque/joint-torque inputs clamped to Table I, external wrenches, \
-             optional rotor gyroscope (Garofalo, Beck, Ott)",
-            20.0,
-            1e-3,
-        );
-        fmu_common::describe(info, Vrs::table())
-    })
-}
-
-pub fn vrs() -> &'static Vrs {
-    &statics().1
-}
+             optional rotor gyroscope (Garofalo, Beck, Ott)", stop: 20.0, step: 1e-3);
 
 /// Reads the inputs.
 pub fn inputs(v: &Values) -> Inputs {
@@ -94,6 +77,7 @@ fn parameter_key(v: &Values) -> Values {
 }
 
 /// The FMU: the plant plus the bookkeeping of flags and warning episodes.
+#[derive(Default)]
 pub struct PlantFmu {
     resources: Option<PathBuf>,
     plant: Option<Plant>,
@@ -178,18 +162,11 @@ impl PlantFmu {
 
 impl FmuModel for PlantFmu {
     fn description() -> &'static Description {
-        &statics().0
+        description()
     }
 
     fn new(ctx: &Context) -> Result<Self, String> {
-        Ok(PlantFmu {
-            resources: ctx.resources.clone(),
-            plant: None,
-            built_from: None,
-            outside: [false; 7],
-            clamped: Clamped::default(),
-            limit_status: false,
-        })
+        Ok(PlantFmu { resources: ctx.resources.clone(), ..Default::default() })
     }
 
     fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String> {

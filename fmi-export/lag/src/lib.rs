@@ -3,51 +3,27 @@
 //! Real/Integer/Boolean/String variables, fixed and tunable parameters, an output with and
 //! one without direct feedthrough, FMU states, and (test hook) a panic inside a step.
 
-use fmi_export::model_description::{Description, Table, Var};
+use fmi_export::model_description::{variables, Description, Var, Vr};
 use fmi_export::{FmuModel, Logger, Reader, Values, Writer};
-use std::sync::OnceLock;
 
-/// Value references, fixed by the order of [`table`].
-pub struct Vrs {
-    pub u: u32,
-    pub t: u32,
-    pub y0: u32,
-    pub k: u32,
-    pub label: u32,
-    pub panic_on_step: u32,
-    pub y: u32,
-    pub e: u32,
-    pub ky: u32,
-    pub steps: u32,
+variables! {
+    /// Value references, in declaration order.
+    pub struct Vrs in tab {
+        pub u: Vr = tab.add(Var::real("u").input().unit("1").start(0.0).describe("Input"));
+        pub t: Vr = tab.add(Var::real("T").parameter().unit("s").min(0.0).start(0.5).describe("Time constant (> 0)"));
+        pub y0: Vr = tab.add(Var::real("y0").parameter().unit("1").start(0.0).describe("Initial output"));
+        pub k: Vr = tab.add(Var::real("k").tunable().unit("1").start(1.0).describe("Gain of the output ky (tunable)"));
+        pub label: Vr = tab.add(Var::string("label").parameter().start_str("lag").describe("A free text, echoed in the log"));
+        pub panic_on_step: Vr =
+            tab.add(Var::boolean("testPanicOnStep").tunable().start_bool(false).describe("Test hook: panic inside fmi2DoStep"));
+        pub y: Vr = tab.add(Var::real("y").output().unit("1").describe("Lag output (no direct feedthrough)"));
+        pub e: Vr = tab.add(Var::real("e").output().unit("1").depends_on(&[u]).describe("Error u - y (direct feedthrough of u)"));
+        pub ky: Vr = tab.add(Var::real("ky").output().unit("1").describe("k * y"));
+        pub steps: Vr = tab.add(Var::integer("steps").output().describe("Number of completed steps"));
+    }
 }
 
-fn build() -> (Table, Vrs) {
-    let mut t = Table::new();
-    let u = t.add(Var::real("u").input().unit("1").start(0.0).describe("Input"));
-    let tc = t.add(Var::real("T").parameter().unit("s").min(0.0).start(0.5).describe("Time constant (> 0)"));
-    let y0 = t.add(Var::real("y0").parameter().unit("1").start(0.0).describe("Initial output"));
-    let k = t.add(Var::real("k").tunable().unit("1").start(1.0).describe("Gain of the output ky (tunable)"));
-    let label = t.add(Var::string("label").parameter().start_str("lag").describe("A free text, echoed in the log"));
-    let panic_on_step = t.add(Var::boolean("testPanicOnStep").tunable().start_bool(false).describe("Test hook: panic inside fmi2DoStep"));
-    let y = t.add(Var::real("y").output().unit("1").describe("Lag output (no direct feedthrough)"));
-    let e = t.add(Var::real("e").output().unit("1").depends_on(&[u]).describe("Error u - y (direct feedthrough of u)"));
-    let ky = t.add(Var::real("ky").output().unit("1").describe("k * y"));
-    let steps = t.add(Var::integer("steps").output().describe("Number of completed steps"));
-    (t, Vrs { u, t: tc, y0, k, label, panic_on_step, y, e, ky, steps })
-}
-
-fn statics() -> &'static (Description, Vrs) {
-    static D: OnceLock<(Description, Vrs)> = OnceLock::new();
-    D.get_or_init(|| {
-        let (t, v) = build();
-        let info = fmi_export::model_info("FirstOrderLag", "FirstOrderLag", "First-order lag T dy/dt = u - y", 5.0, 0.01);
-        (Description::new(info, t).expect("valid table"), v)
-    })
-}
-
-pub fn vrs() -> &'static Vrs {
-    &statics().1
-}
+fmi_export::described!(Vrs, identifier: "FirstOrderLag", description: "First-order lag T dy/dt = u - y", stop: 5.0, step: 0.01);
 
 #[derive(Clone, Debug, Default)]
 pub struct Lag {
@@ -67,7 +43,7 @@ impl Lag {
 
 impl FmuModel for Lag {
     fn description() -> &'static Description {
-        &statics().0
+        description()
     }
 
     fn new(_ctx: &fmi_export::Context) -> Result<Self, String> {

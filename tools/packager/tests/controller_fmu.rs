@@ -55,7 +55,7 @@ fn controller_fmu_outputs_equal_the_library() {
         let mut out = vec![0.0; out_vrs.len()];
         inst.get_real(&out_vrs, &mut out).unwrap();
         let o = lib.evaluate(t, &x).unwrap();
-        let parts: [&[f64]; 5] = [&[o.thrust], o.torque.as_slice(), o.tau.as_slice(), o.y_err.as_slice(), &[o.cond_j3]];
+        let parts: [&[f64]; 5] = [&[o.thrust], o.torque.as_slice(), o.tau.as_slice(), o.task.y_err.as_slice(), &[o.task.cond_j3]];
         let expect: Vec<f64> = parts.concat();
         for (a, b) in out.iter().zip(&expect) {
             worst = worst.max((a - b).abs() / b.abs().max(1.0));

@@ -26,7 +26,8 @@ pub struct Data<const N: usize, const NV: usize> {
     /// World-frame spatial inertias.
     pub y_base: Mat6,
     pub y: [Mat6; N],
-    // --- composite inertias (crba, gravity, coriolis) ---
+    // --- composite inertias (crba, gravity, coriolis); aba reuses `yc` as the scratch of the
+    // children's articulated inertias (it runs alone: callers recompute what they need after) ---
     pub yc_base: Mat6,
     pub yc: [Mat6; N],
     // --- coriolis ---

@@ -31,7 +31,7 @@ fn frame_motion<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &Da
 }
 
 /// Columns `[S_lin − p × S_ang; S_ang]` and their rates, for the joints supporting `body`.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)] // the Jacobian's inputs are the equation's symbols; a struct would only rename them
 fn fill_jacobians<const N: usize, const NV: usize>(
     model: &Model<N, NV>,
     j: &SMatrix<f64, 6, NV>,

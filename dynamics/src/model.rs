@@ -120,7 +120,7 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
         ee: usize,
         armature: SVector<f64, N>,
     ) -> Self {
-        #[allow(clippy::let_unit_value)]
+        #[allow(clippy::let_unit_value)] // evaluating the const is the compile-time size check
         let _ = Self::SIZES_OK;
         let mut support = [[false; N]; N];
         for k in 0..N {

@@ -17,7 +17,7 @@ struct Meta {
 }
 
 #[derive(Deserialize)]
-#[allow(non_snake_case)]
+#[allow(non_snake_case)] // field names as Pinocchio's fixture file spells them
 struct Case {
     p: V,
     R: Mx,

@@ -8,6 +8,7 @@
 macro_rules! export_fmu {
     ($model:ty) => {
         mod __fmi2_exports {
+            // FMI's C names (fmi2GetReal...); the safety contract is the FMI standard's
             #![allow(non_snake_case, clippy::missing_safety_doc)]
             use super::*;
             use $crate::api;

@@ -34,7 +34,7 @@ pub struct AttitudeOut {
 }
 
 /// (14)–(16); `gamma22_w_b` is the product `Γ22 ω_b` (the law forms it without `Γ22`).
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)] // (14)–(16) take these quantities as the paper names them
 pub fn attitude_control(
     gains: &AttitudeGains,
     lambda_bar_inv: &M3,

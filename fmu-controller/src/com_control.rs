@@ -60,7 +60,7 @@ pub struct ComOut {
 }
 
 /// `x_g`, `ẋ_g` (world), `R_b`, `ω_b` (body): the measured state the loop needs.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)] // (10)–(13) take these quantities as the paper names them
 pub fn com_control(gains: &ComGains, m: f64, g: f64, x_g: &V3, v_g: &V3, r_b: &M3, w_b: &V3, r: &RefSample, f_floor: f64) -> ComOut {
     let e3 = V3::z();
     let x_err = x_g - r.x_d[0];

@@ -45,7 +45,7 @@ macro_rules! variables {
         impl $name {
             /// The variable table and the value references, in declaration order.
             pub fn table() -> ($crate::Table, $name) {
-                #[allow(unused_mut)]
+                #[allow(unused_mut)] // a model whose variables are all groups added by functions
                 let mut $t = $crate::Table::new();
                 $($s)*
                 ($t, $name { $($field),* })

@@ -1,5 +1,5 @@
 //! Helpers shared by the dynamics tests: a tiny deterministic RNG and random states.
-#![allow(dead_code)]
+#![allow(dead_code)] // shared by several test crates, each using part of it
 
 use dynamics::lie::so3_exp_and_v;
 use dynamics::spatial::Vec3;

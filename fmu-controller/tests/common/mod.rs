@@ -1,4 +1,4 @@
-#![allow(dead_code)]
+#![allow(dead_code)] // shared by several test crates, each using part of it
 use dynamics::spatial::{Mat3, Vec3};
 use dynamics::*;
 use fmu_controller::law::{Controller, ControllerParams};

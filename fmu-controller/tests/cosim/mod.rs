@@ -1,7 +1,7 @@
 //! A closed controller + plant co-simulation through the generic FMI entry points (the
 //! functions the C export calls), with the three ways masters order their calls.
 
-#![allow(dead_code)]
+#![allow(dead_code)] // shared by several test crates, each using part of it
 
 use fmi_export::{api, Context, FmuModel, Instance, Logger};
 use fmu_controller::ControllerFmu;

@@ -1,9 +1,9 @@
-//! `package-fmus [ModelIdentifier ...]`: builds the named FMUs (default: all) into target/fmu/.
+//! `fmu-packager [ModelIdentifier ...]`: builds the named FMUs (default: all) into target/fmu/.
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.iter().any(|a| a == "-h" || a == "--help") {
-        println!("usage: package-fmus [ModelIdentifier ...]\nknown:");
+        println!("usage: fmu-packager [ModelIdentifier ...]\nknown:");
         for s in fmu_packager::FMUS {
             println!("  {} (crate {})", s.model_identifier, s.package);
         }
@@ -15,7 +15,7 @@ fn main() {
         match args.iter().map(|a| fmu_packager::spec(a).ok_or(a)).collect::<Result<Vec<_>, _>>() {
             Ok(s) => s,
             Err(a) => {
-                eprintln!("package-fmus: unknown FMU '{a}' (try --help)");
+                eprintln!("fmu-packager: unknown FMU '{a}' (try --help)");
                 std::process::exit(2);
             }
         }
@@ -30,7 +30,7 @@ fn main() {
         match fmu_packager::package(s, date.as_deref()) {
             Ok(p) => println!("{}", p.display()),
             Err(e) => {
-                eprintln!("package-fmus: {}: {e}", s.model_identifier);
+                eprintln!("fmu-packager: {}: {e}", s.model_identifier);
                 std::process::exit(1);
             }
         }

@@ -20,18 +20,13 @@ fn controller_fmu_outputs_equal_the_library() {
     let md = import.model_description();
     let vr = |n: &str| md.model_variable_by_name(n).unwrap_or_else(|_| panic!("no variable {n}")).value_reference;
     let vrs = |ns: &[String]| ns.iter().map(|n| vr(n)).collect::<Vec<_>>();
-    let r_names: Vec<String> = (1..=3).flat_map(|i| (1..=3).map(move |j| format!("base.R[{i},{j}]"))).collect();
-    let in_vrs: Vec<u32> = [
-        vrs(&names("base.position", 3)),
-        vrs(&r_names),
-        vrs(&names("base.velocity", 3)),
-        vrs(&names("base.omega", 3)),
-        vrs(&names("q", 7)),
-        vrs(&names("qd", 7)),
-    ]
-    .concat();
-    let out_vrs: Vec<u32> =
-        [vec![vr("thrust")], vrs(&names("torque", 3)), vrs(&names("tau", 7)), vrs(&names("err.y", 7)), vec![vr("J3.cond")]].concat();
+    // the names from the one declaration of the interface; their value references from the
+    // packaged modelDescription, as the independent importer reads it
+    let table = &<fmu_controller::ControllerFmu as fmi_export::FmuModel>::description().table;
+    let named = |refs: Vec<u32>| refs.into_iter().map(|r| table.get(r).unwrap().name.clone()).collect::<Vec<_>>();
+    let c = fmu_controller::vrs();
+    let in_vrs = vrs(&named(c.state.all()));
+    let out_vrs: Vec<u32> = [vrs(&named(c.commands.all())), vrs(&names("err.y", 7)), vec![vr("J3.cond")]].concat();
     let mut inst = import.instantiate_cs("ctl", false, true).unwrap();
     inst.setup_experiment(None, 0.0, None).unwrap();
     inst.enter_initialization_mode().unwrap();

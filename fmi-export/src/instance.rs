@@ -55,6 +55,8 @@ pub struct Instance<M: FmuModel> {
     pub inputs_time: f64,
     ctx: Context,
     pub(crate) string_out: Vec<CString>,
+    /// The Real outputs, checked finite after every hook that writes them.
+    real_outputs: Vec<Vr>,
 }
 
 fn type_name(t: VarType) -> &'static str {
@@ -84,6 +86,13 @@ impl<M: FmuModel> Instance<M> {
             inputs_time: 0.0,
             ctx,
             string_out: Vec::new(),
+            real_outputs: M::description()
+                .table
+                .vars
+                .iter()
+                .filter(|v| v.causality == Causality::Output && v.ty == VarType::Real)
+                .map(|v| v.vr)
+                .collect(),
         })
     }
 
@@ -115,6 +124,18 @@ impl<M: FmuModel> Instance<M> {
     const GET_PHASES: [Phase; 4] = [Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated];
     const SET_PHASES: [Phase; 3] = [Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete];
 
+    /// Every output is finite, or the call fails naming the first that is not: whatever a
+    /// model computes, no NaN or Inf leaves the FMU with fmi2OK.
+    fn check_outputs(&self) -> Result<(), String> {
+        match self.real_outputs.iter().find(|&&vr| !self.values.real[vr as usize].is_finite()) {
+            None => Ok(()),
+            Some(&vr) => {
+                let name = M::description().table.get(vr).map_or("?", |v| v.name.as_str());
+                Err(format!("output '{name}' = {} is not finite", self.values.real[vr as usize]))
+            }
+        }
+    }
+
     /// Runs the model's output update if inputs changed.
     fn refresh(&mut self, func: &str) -> Result<(), String> {
         if self.dirty && matches!(self.phase, Phase::InitializationMode | Phase::StepComplete) {
@@ -122,6 +143,7 @@ impl<M: FmuModel> Instance<M> {
             self.model
                 .update_outputs(&mut self.values, self.time, self.inputs_time, init, &self.log)
                 .map_err(|e| format!("{func}: {e}"))?;
+            self.check_outputs().map_err(|e| format!("{func}: {e}"))?;
             self.dirty = false;
         }
         Ok(())
@@ -338,7 +360,7 @@ impl<M: FmuModel> Instance<M> {
         }
         // Outputs may be stale if inputs changed and nobody asked for them; the step
         // itself always uses the current values.
-        match self.model.do_step(&mut self.values, t, h, &self.log) {
+        match self.model.do_step(&mut self.values, t, h, &self.log).and_then(|()| self.check_outputs()) {
             Ok(()) => {
                 self.time = t + h;
                 self.dirty = M::OUTPUTS_AFTER_STEP_ARE_LAZY;

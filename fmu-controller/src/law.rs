@@ -269,11 +269,11 @@ impl Controller {
         for k in 0..3 {
             gen[3 + k] += up2[k];
         }
+        // beyond the paper: invert the actuator lag on thrust and body torques
+        self.robust.compensate_lag(&p.robust, p.sample_time, &mut gen);
         if !gen.iter().all(|v| v.is_finite()) {
             return Err(ControlError::NonFiniteOutput);
         }
-        // beyond the paper: invert the actuator lag on thrust and body torques
-        self.robust.compensate_lag(&p.robust, p.sample_time, &mut gen);
         // saturation to the actuator limits
         let l = &p.limits;
         let mut sat = false;

@@ -28,6 +28,9 @@ use variables::Vrs;
 
 pub const MODEL_IDENTIFIER: &str = "AerialManipulatorController";
 
+/// Largest `robust.lagTimeConstant / robust.sampleTime`.
+pub const MAX_LAG_RATIO: f64 = 1e6;
+
 fmi_export::described!(Vrs, identifier: MODEL_IDENTIFIER, description: "Task-space tracking control for underactuated aerial manipulators (Garofalo, Beck, Ott): \
              inertial decoupling, CoM control, geometric attitude control, end-effector pose + q3 task control, \
              eqs (3)-(22), with the reference (27)-(33). Outputs follow the inputs (direct feedthrough); read one step later \
@@ -68,6 +71,15 @@ pub fn params(v: &Values) -> Result<ControllerParams, String> {
     p.robust.lag_time_constant = v.real[r.robust_lag as usize];
     p.robust.observer_gain = v.real[r.robust_observer as usize];
     p.sample_time = v.real[r.robust_sample_time as usize];
+    // the lag inversion divides by 1 − e^(−h/T): beyond T/h = 1e6 it amplifies a command
+    // change more than a million-fold, and at about 1e16 the division is by 0
+    if p.robust.lag_time_constant > MAX_LAG_RATIO * p.sample_time {
+        return Err(format!(
+            "parameter robust.lagTimeConstant = {} s exceeds {MAX_LAG_RATIO:e} x robust.sampleTime ({} s): the lag inversion \
+             would amplify command changes more than {MAX_LAG_RATIO:e}-fold",
+            p.robust.lag_time_constant, p.sample_time
+        ));
+    }
     p.predict = v.boolean[r.predict as usize];
     p.predict_max_step = v.real[r.predict_max_step as usize];
     p.correct_prediction = v.boolean[r.correct_prediction as usize];
@@ -104,7 +116,8 @@ pub fn write_outputs(v: &mut Values, o: &ControlOutput, estimate: &V3) {
     v.set_reals(r.err_z, o.task.z_err.as_slice());
     v.set_reals(r.err_ee_position, &o.task.y_err.as_slice()[0..3]);
     v.real[r.err_ee_angle as usize] = o.task.orientation.angle;
-    v.real[r.j3_cond as usize] = o.task.cond_j3;
+    // (f64::MAX for a singular J3: an output is never Inf)
+    v.real[r.j3_cond as usize] = o.task.cond_j3.min(f64::MAX);
     v.boolean[r.flag_saturated as usize] = o.saturated;
     v.boolean[r.flag_singular as usize] = o.task.singular;
     v.boolean[r.flag_zero_thrust as usize] = o.thrust_guard;

@@ -96,7 +96,7 @@ variables! {
         pub err_z: Vr = t.add_vector(out("err.z", "1", "Task velocity error z~, eq (18)"), &[0.0; 7]);
         pub err_ee_position: Vr = t.add_vector(out("err.ee.position", "m", "End-effector position error, world"), &[0.0; 3]);
         pub err_ee_angle: Vr = t.add(out("err.ee.angle", "rad", "End-effector orientation error angle"));
-        pub j3_cond: Vr = t.add(out("J3.cond", "1", "1-norm condition number of J3, |J3|_1 |J3^-1|_1"));
+        pub j3_cond: Vr = t.add(out("J3.cond", "1", "1-norm condition number of J3, |J3|_1 |J3^-1|_1 (1.8e308, the largest double, when J3 is singular)"));
         let flag = |n: &str, desc: &str| Var::boolean(n).output().describe(desc).depends_on(&inputs);
         pub flag_saturated: Vr = t.add(flag("flag.saturated", "A command is saturated"));
         pub flag_singular: Vr = t.add(flag("flag.singular", "cond(J3) > guard.condMax: damped inverse in use"));

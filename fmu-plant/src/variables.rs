@@ -21,13 +21,16 @@ variables! {
         pub ee_moment: Vr = t.add_vector(inp("ee.moment", "N.m", "External moment on the end-effector, world frame"), &[0.0; 3]);
         // parameters
         let par = |n: &str, u: &str, d: &str| Var::real(n).parameter().unit(u).describe(d);
-        pub base0_position: Vr =
-            t.add_vector(par("base0.position", "m", "Initial base origin, world frame"), &scenario::HOVER_BASE_POSITION);
+        // initial states within bounds that keep every derived output finite
+        pub base0_position: Vr = t.add_vector(
+            par("base0.position", "m", "Initial base origin, world frame").min(-1e6).max(1e6),
+            &scenario::HOVER_BASE_POSITION,
+        );
         pub base0_r: Vr = t.add_matrix(par("base0.R", "1", "Initial base rotation body -> world (must be a rotation)"), &I3);
-        pub base0_velocity: Vr = t.add_vector(par("base0.velocity", "m/s", "Initial base linear velocity, body frame"), &[0.0; 3]);
-        pub base0_omega: Vr = t.add_vector(par("base0.omega", "rad/s", "Initial base angular velocity, body frame"), &[0.0; 3]);
-        pub q0: Vr = t.add_vector(par("q0", "rad", "Initial joint angles"), &scenario::hover_q());
-        pub qd0: Vr = t.add_vector(par("qd0", "rad/s", "Initial joint rates"), &[0.0; 7]);
+        pub base0_velocity: Vr = t.add_vector(par("base0.velocity", "m/s", "Initial base linear velocity, body frame").min(-1e3).max(1e3), &[0.0; 3]);
+        pub base0_omega: Vr = t.add_vector(par("base0.omega", "rad/s", "Initial base angular velocity, body frame").min(-1e3).max(1e3), &[0.0; 3]);
+        pub q0: Vr = t.add_vector(par("q0", "rad", "Initial joint angles").min(-1e3).max(1e3), &scenario::hover_q());
+        pub qd0: Vr = t.add_vector(par("qd0", "rad/s", "Initial joint rates").min(-1e3).max(1e3), &[0.0; 7]);
         pub robot: RobotVrs = add_robot(&mut t);
         pub limits: LimitVrs = add_limits(&mut t);
         pub gyroscope: Vr = t.add(

@@ -61,8 +61,20 @@ fn v3(v: &urdf_rs::Vec3) -> Vec3 {
     Vec3::new(v.0[0], v.0[1], v.0[2])
 }
 
-fn pose(p: &urdf_rs::Pose) -> (Mat3, Vec3) {
-    (rpy(p.rpy.0[0], p.rpy.0[1], p.rpy.0[2]), v3(&p.xyz))
+/// Largest |coordinate| of an origin, m: beyond it products of lengths and masses leave
+/// the range where the outputs stay finite (and no robot is a kilometre long).
+pub const MAX_ORIGIN: f64 = 1e3;
+
+/// An origin's rotation and translation; `what` names it in the error ("joint 'lwr_a1'").
+fn pose(p: &urdf_rs::Pose, what: &str) -> Result<(Mat3, Vec3), ModelError> {
+    let (xyz, rpy_) = (v3(&p.xyz), v3(&p.rpy));
+    if let Some(x) = xyz.iter().find(|x| !(x.abs() <= MAX_ORIGIN)) {
+        return Err(ModelError::Structure(format!("{what} has origin xyz coordinate {x:e} (must be finite, |x| <= {MAX_ORIGIN} m)")));
+    }
+    if let Some(a) = rpy_.iter().find(|a| !a.is_finite()) {
+        return Err(ModelError::Structure(format!("{what} has origin rpy angle {a} (must be finite)")));
+    }
+    Ok((rpy(rpy_[0], rpy_[1], rpy_[2]), xyz))
 }
 
 fn inertial_of(link: &urdf_rs::Link) -> Result<Inertial, ModelError> {
@@ -102,7 +114,7 @@ fn inertial_of(link: &urdf_rs::Link) -> Result<Inertial, ModelError> {
             });
         }
     }
-    let (r, p) = pose(&i.origin);
+    let (r, p) = pose(&i.origin, &format!("the inertial of link '{}'", link.name))?;
     Ok(Inertial { mass: m, com: p, inertia: r * local * r.transpose() })
 }
 
@@ -146,7 +158,7 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
             if visited > robot.links.len() {
                 return Err(ModelError::Structure("the links do not form a tree".into()));
             }
-            let (jr, jp) = pose(&j.origin);
+            let (jr, jp) = pose(&j.origin, &format!("joint '{}'", j.name))?;
             let (pr, pp) = (lr * jr, lp + lr * jp);
             let inertial = inertial_of(child)?;
             let (cb, cr, cp) = match j.joint_type {
@@ -160,8 +172,8 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
                 }
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic => {
                     let axis = v3(&j.axis.xyz);
-                    if !(axis.norm() > 1e-12) {
-                        return Err(ModelError::Structure(format!("joint '{}' has a zero axis", j.name)));
+                    if !(axis.norm() > 1e-12) || !axis.iter().all(|a| a.is_finite()) {
+                        return Err(ModelError::Structure(format!("joint '{}' has a zero or non-finite axis {axis:?}", j.name)));
                     }
                     let kind = if j.joint_type == urdf_rs::JointType::Prismatic { JointKind::Prismatic } else { JointKind::Revolute };
                     let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
@@ -218,7 +230,7 @@ impl<const N: usize, const NV: usize> Model<N, NV> {
         let ee = frames.iter().position(|f| f.name == ee_frame).ok_or_else(|| ModelError::UnknownFrame(ee_frame.to_string()))?;
         let total: f64 = base.mass + bodies.iter().map(|b| b.inertial.mass).sum::<f64>();
         if !(total > 0.0) {
-            return Err(ModelError::Mass { link: root.name.clone(), mass: total });
+            return Err(ModelError::Structure(format!("the robot's total mass is {total} kg (must be > 0)")));
         }
         let bodies: [Body; N] = bodies.try_into().map_err(|_| ModelError::Dofs { expected: N, found: 0 })?;
         Ok(Model::new(robot.name.clone(), root.name.clone(), base, bodies, frames, ee, *armature))

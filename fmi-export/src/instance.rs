@@ -466,8 +466,40 @@ impl<M: FmuModel> Instance<M> {
         Ok(payload)
     }
 
+    /// A restored state is validated as a set would be: times finite, every Real finite,
+    /// every Real and Integer within its [min, max].
+    fn check_restored(func: &str, values: &Values, times: [(&str, f64); 4]) -> Result<(), String> {
+        for (what, t) in times {
+            if !t.is_finite() {
+                return Err(format!("{func}: FMU state has {what} = {t} (not finite)"));
+            }
+        }
+        for v in &M::description().table.vars {
+            let x = match v.ty {
+                VarType::Real => values.real[v.vr as usize],
+                VarType::Integer => values.integer[v.vr as usize] as f64,
+                _ => continue,
+            };
+            if !x.is_finite() {
+                return Err(format!("{func}: FMU state has '{}' = {x} (not finite)", v.name));
+            }
+            if v.min.is_some_and(|lo| x < lo) || v.max.is_some_and(|hi| x > hi) {
+                return Err(format!(
+                    "{func}: FMU state has '{}' = {x}, outside [{}, {}]",
+                    v.name,
+                    v.min.unwrap_or(f64::NEG_INFINITY),
+                    v.max.unwrap_or(f64::INFINITY)
+                ));
+            }
+        }
+        Ok(())
+    }
+
     pub fn load_state(&mut self, func: &str, bytes: &[u8]) -> R {
-        self.expect(func, &Self::STATE_PHASES)?;
+        // (after fmi2Error too: restoring a good state is how a master recovers)
+        let mut allowed = Self::STATE_PHASES.to_vec();
+        allowed.push(Phase::Error);
+        self.expect(func, &allowed)?;
         let payload = Self::check_state(bytes).map_err(|e| format!("{func}: {e}"))?;
         let f = |e: String| format!("{func}: {e}");
         let mut r = Reader::new(payload);
@@ -482,6 +514,14 @@ impl<M: FmuModel> Instance<M> {
         values.load(&mut r).map_err(f)?;
         let mbytes = r.bytes().map_err(f)?;
         r.finish().map_err(f)?;
+        Self::check_restored(
+            func,
+            &values,
+            [("the time", time), ("the start time", start), ("the stop time", stop), ("the inputs' time", inputs_time)],
+        )?;
+        if matches!(phase, Phase::Error | Phase::Fatal) {
+            return Err(format!("{func}: FMU state has phase {phase:?}, which no fmi2GetFMUstate saves"));
+        }
         let mut mr = Reader::new(mbytes);
         self.model.load(&values, &mut mr, phase.initialized()).map_err(f)?;
         mr.finish().map_err(f)?;

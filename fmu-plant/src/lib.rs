@@ -227,7 +227,7 @@ impl FmuModel for PlantFmu {
         w.u8(self.clamped.tau as u8);
     }
 
-    fn load(&mut self, v: &Values, r: &mut Reader, _initialized: bool) -> Result<(), String> {
+    fn load(&mut self, v: &Values, r: &mut Reader, initialized: bool) -> Result<(), String> {
         if r.u8()? == 1 {
             let mut x = AerialManipulatorState::zero();
             r.f64s(x.p.as_mut_slice())?;
@@ -242,6 +242,8 @@ impl FmuModel for PlantFmu {
             }
             self.plant().x = x;
             self.limit_status = v.boolean[vrs().joint_limit_warning as usize];
+        } else if initialized {
+            return Err("the FMU state of an initialized instance holds no plant state".into());
         } else {
             self.plant = None;
         }

@@ -358,6 +358,11 @@ impl<M: FmuModel> Instance<M> {
                 return Err(format!("{F}: the step to {} passes the stop time {stop}", t + h));
             }
         }
+        if let Err(msg) = self.model.check_step(&self.values, h) {
+            // nothing computed; FMI 2.0: after fmi2Discard the slave is in stepFailed
+            self.phase = Phase::StepFailed;
+            return self.discard(&format!("{F}: {msg}"));
+        }
         // Outputs may be stale if inputs changed and nobody asked for them; the step
         // itself always uses the current values.
         match self.model.do_step(&mut self.values, t, h, &self.log).and_then(|()| self.check_outputs()) {

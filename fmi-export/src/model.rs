@@ -40,6 +40,13 @@ pub trait FmuModel: Sized + Send + 'static {
     /// conforming masters do). `initialized` is false in initialization mode.
     fn update_outputs(&mut self, v: &mut Values, t: f64, inputs_time: f64, initialized: bool, log: &Logger) -> Result<(), String>;
 
+    /// Before fmi2DoStep: `Err(message)` when a step of length `h` would exceed the model's
+    /// documented work bound; the step then returns fmi2Discard with the message and
+    /// computes nothing (every call bounded in time, whatever its arguments).
+    fn check_step(&self, _v: &Values, _h: f64) -> Result<(), String> {
+        Ok(())
+    }
+
     /// fmi2DoStep: advance from `t` to `t + h` with the inputs held; write the outputs.
     fn do_step(&mut self, v: &mut Values, t: f64, h: f64, log: &Logger) -> Result<(), String>;
 

@@ -200,6 +200,18 @@ impl FmuModel for PlantFmu {
         Ok(())
     }
 
+    fn check_step(&self, _v: &Values, h: f64) -> Result<(), String> {
+        let n = self.plant.as_ref().map_or(1.0, |p| p.substeps(h));
+        if n > plant::MAX_SUBSTEPS {
+            return Err(format!(
+                "a step of {h} s takes {n:.0} RK4 substeps of at most integrator.maxStep, more than the bound of {:.0}: \
+                 take shorter communication steps or raise integrator.maxStep",
+                plant::MAX_SUBSTEPS
+            ));
+        }
+        Ok(())
+    }
+
     fn do_step(&mut self, v: &mut Values, t: f64, h: f64, log: &Logger) -> Result<(), String> {
         let u = inputs(v);
         let clamped = self.plant().step(&u, h).map_err(|e| format!("at t = {t} s: {e}"))?;

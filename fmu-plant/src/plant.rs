@@ -77,6 +77,10 @@ pub struct Outputs {
     pub energy: f64,
 }
 
+/// Most RK4 substeps one communication step may take (about 0.4 s on the development
+/// machine): a longer step is refused (fmi2Discard), never computed for minutes.
+pub const MAX_SUBSTEPS: f64 = 1e5;
+
 pub struct Plant {
     pub model: AerialManipulator,
     data: Box<AerialManipulatorData>,
@@ -151,10 +155,15 @@ impl Plant {
         aba_after_kinematics(model, data, &tau, &[base.to_body_force(), ee.to_body_force()])
     }
 
+    /// The number of RK4 substeps a step of length `h` takes.
+    pub fn substeps(&self, h: f64) -> f64 {
+        ((h / self.params.max_step) * (1.0 - 1e-12)).ceil().max(self.params.substeps as f64)
+    }
+
     /// Advances by `h` with the inputs held (clamped first). Returns which were clamped.
     pub fn step(&mut self, u: &Inputs, h: f64) -> Result<Clamped, String> {
         let (a, clamped) = self.clamp(u);
-        let n = ((h / self.params.max_step) * (1.0 - 1e-12)).ceil().max(self.params.substeps as f64) as usize;
+        let n = self.substeps(h) as usize;
         let dt = h / n as f64;
         let (model, data, hr) = (&self.model, &mut *self.data, &self.rotor_momentum);
         let mut x = self.x;

@@ -35,3 +35,24 @@ fn extreme_initial_states_are_refused_with_their_limits() {
         }
     }
 }
+
+#[test]
+fn a_step_beyond_the_work_bound_is_discarded_naming_it() {
+    let ctx = Context { instance_name: "long".into(), resources: None };
+    let mut i = Instance::<PlantFmu>::new(Logger::silent("long"), ctx).unwrap();
+    i.setup_experiment(None, 0.0, None).unwrap();
+    i.enter_initialization_mode().unwrap();
+    i.set_real(&[vrs().max_step], &[1e-9]).unwrap();
+    i.exit_initialization_mode().unwrap();
+    // 1e9 substeps: refused before computing any
+    let status = i.do_step(0.0, 1.0).unwrap();
+    assert_eq!(status, fmi_export::fmi_sys::fmi2::fmi2Status_fmi2Discard);
+    assert_eq!(i.phase, fmi_export::Phase::StepFailed);
+    assert_eq!(i.time, 0.0);
+    // within the bound it steps
+    let mut j = Instance::<PlantFmu>::new(Logger::silent("ok"), Context { instance_name: "ok".into(), resources: None }).unwrap();
+    j.setup_experiment(None, 0.0, None).unwrap();
+    j.enter_initialization_mode().unwrap();
+    j.exit_initialization_mode().unwrap();
+    assert_eq!(j.do_step(0.0, 1e-3).unwrap(), 0);
+}

@@ -1,14 +1,14 @@
-"""Shared fixtures: FMUs are built by the project's packager (cargo), once per session."""
+"""Shared fixtures: FMUs are built by the project's packager (cargo), once per session.
+
+The harness is the installed package `amfmu` (tools/setup.sh installs it into the venv); this
+folder's helpers (conftest, fmi2raw) are on the path by pyproject.toml's pytest settings."""
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 FMU_DIR = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "fmu"
 

@@ -8,14 +8,9 @@ import zipfile
 import pytest
 from lxml import etree
 
-from amfmu import engines, reference, ssp
+from amfmu import engines, interface, reference, ssp
 from conftest import FMU_DIR, build_fmu
 
-# the connection of the nominal system, by name (value references come from the FMUs)
-STATE = ([f"base.position[{k}]" for k in (1, 2, 3)] + [f"base.R[{i},{j}]" for i in (1, 2, 3) for j in (1, 2, 3)]
-         + [f"base.velocity[{k}]" for k in (1, 2, 3)] + [f"base.omega[{k}]" for k in (1, 2, 3)]
-         + [f"q[{k}]" for k in range(1, 8)] + [f"qd[{k}]" for k in range(1, 8)])
-COMMANDS = ["thrust"] + [f"torque[{k}]" for k in (1, 2, 3)] + [f"tau[{k}]" for k in range(1, 8)]
 EE_ERROR_TARGET_M = 1e-4  # 0.1 mm over t in [2, 20] s
 T_END = 20.0
 STEP = 1e-3
@@ -39,7 +34,7 @@ def ns(tag):
     return f"{{{ssp.NS[p]}}}{n}"
 
 
-def test_ssp_validates_against_the_ssp_1_0_schema(nominal_ssp):
+def test_ssp_validates_against_the_ssp_1_0_schema(nominal_ssp, fmu_dir):
     assert ssp.validate(nominal_ssp) == []
     from fmpy.ssp.ssd import read_ssd
     read_ssd(str(nominal_ssp), validate=True)  # FMPy's own reader validates too
@@ -52,12 +47,20 @@ def test_ssp_validates_against_the_ssp_1_0_schema(nominal_ssp):
     assert float(de.get("startTime")) == 0.0 and float(de.get("stopTime")) == T_END
     comps = {c.get("name"): c for c in root.iterfind("ssd:System/ssd:Elements/ssd:Component", ssp.NS)}
     assert set(comps) == {"plant", "controller"}
-    kinds = {(c, con.get("name")): con.get("kind") for c, e in comps.items() for con in e.iterfind("ssd:Connectors/ssd:Connector", ssp.NS)}
+    kinds = {(c, con.get("name")): con.get("kind")
+             for c, e in comps.items() for con in e.iterfind("ssd:Connectors/ssd:Connector", ssp.NS)}
     assert all(e.find(f"ssd:Connectors/ssd:Connector[@name='{n}']/ssc:Real", ssp.NS) is not None
                for e in comps.values() for n in [k[1] for k in kinds if k[0] == e.get("name")])
     conns = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
              for c in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", ssp.NS)}
-    expected = {("plant", n, "controller", n) for n in STATE} | {("controller", n, "plant", n) for n in COMMANDS}
+    # the closed loop by name, from the modelDescriptions: the plant feeds every controller
+    # input, and the controller's outputs that are plant inputs are the commands
+    md = {c: interface.model_variables(fmu_dir / f"{m}.fmu") for c, m in interface.COMPONENTS.items()}
+    inputs = {c: {n for n, v in vs.items() if v.causality == "input"} for c, vs in md.items()}
+    outputs = {c: {n for n, v in vs.items() if v.causality == "output"} for c, vs in md.items()}
+    state, commands = inputs["controller"], outputs["controller"] & inputs["plant"]
+    assert state <= outputs["plant"] and len(state) == 32 and len(commands) == 11 and "thrust" in commands
+    expected = {("plant", n, "controller", n) for n in state} | {("controller", n, "plant", n) for n in commands}
     assert conns == expected
     for a, n, b, _ in expected:
         assert kinds[(a, n)] == "output" and kinds[(b, n)] == "input"
@@ -71,7 +74,8 @@ def test_ssp_parameter_bindings_validate_and_are_checked(fmu_dir, tmp_path):
     path = ssp.write_ssp(tmp_path / "p.ssp", fmu_dir, plant_params=plant, controller_params=ctl)
     assert ssp.validate(path) == []
     sets = ssp.parameter_sets(path)
-    assert sets["plant"] == {"q0[1]": ("Real", "-0.4"), "gyroscope.enabled": ("Boolean", "true"), "robotDescription": ("String", "")}
+    assert sets["plant"] == {"q0[1]": ("Real", "-0.4"), "gyroscope.enabled": ("Boolean", "true"),
+                             "robotDescription": ("String", "")}
     assert sets["controller"]["saturate"] == ("Boolean", "false")
     assert engines.reference_parameters(path)["reference.center[3]"] == 1.5
     with pytest.raises(ValueError, match="no variable 'kRR'"):
@@ -106,7 +110,7 @@ def test_nominal_closed_loop_in_engine(engine, nominal_ssp, fmu_dir):
     r = run_engine(engine, nominal_ssp)
     print(r.summary())
     # the error is taken against x_ed with the controller FMU's own reference.* defaults
-    assert r.ref_params == reference.parameters(fmu_dir / f"{ssp.CONTROLLER}.fmu")
+    assert r.ref_params == reference.parameters(fmu_dir / f"{interface.CONTROLLER}.fmu")
     assert r.completed, f"{engine}: stopped at t = {r.t_last} s: {r.error}\n{r.log[-2000:]}"
     assert r.t.size == round(T_END / STEP) and r.t[0] == pytest.approx(STEP) and r.t_last == pytest.approx(T_END)
     assert r.ee.shape == (r.t.size, 3) and r.q.shape == (r.t.size, 7)
@@ -118,7 +122,7 @@ def test_nominal_closed_loop_in_engine(engine, nominal_ssp, fmu_dir):
 
 @pytest.mark.parametrize("engine", ["libcosim", "ecos"])
 def test_engine_applies_the_ssp_parameter_bindings(engine, fmu_dir, tmp_path):
-    default_q1 = float(next(v.start for v in ssp.model_variables(fmu_dir / f"{ssp.PLANT}.fmu").values() if v.name == "q0[1]"))
+    default_q1 = float(interface.model_variables(fmu_dir / f"{interface.PLANT}.fmu")["q0[1]"].start)
     q1 = default_q1 + 0.05
     path = ssp.write_ssp(tmp_path / "q0.ssp", fmu_dir, plant_params={"q0[1]": q1})
     r = run_engine(engine, path, t_end=0.01)

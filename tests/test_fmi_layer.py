@@ -282,7 +282,9 @@ CYCLES_C = textwrap.dedent(r"""
     #include <stdarg.h>
     typedef void (*logger_t)(void*, const char*, int, const char*, const char*, ...);
     typedef struct { logger_t logger; void *a, *f, *s, *env; } cb_t;
-    static void logger(void *e, const char *n, int s, const char *c, const char *fmt, ...) { (void)e; (void)n; (void)s; (void)c; (void)fmt; }
+    static void logger(void *e, const char *n, int s, const char *c, const char *fmt, ...) {
+        (void)e; (void)n; (void)s; (void)c; (void)fmt;
+    }
     int main(int argc, char **argv) {
         void *h = dlopen(argv[1], RTLD_NOW); if (!h) { fprintf(stderr, "%s\n", dlerror()); return 2; }
         void *(*inst)(const char*, int, const char*, const char*, const cb_t*, int, int) = dlsym(h, "fmi2Instantiate");

@@ -1,11 +1,18 @@
 """The FMPy co-simulation harness: the paper's scenarios meet their criteria, outputs are
 written, and bad input gets a clear message."""
+import ast
+import dataclasses
 import json
 import math
+from pathlib import Path
 
+import numpy as np
 import pytest
+from fmpy import simulate_fmu
+from fmpy.fmi1 import FMICallException
 
-from amfmu import cli, cosim, metrics, scenario
+import amfmu
+from amfmu import cli, cosim, interface, metrics, scenario
 from amfmu.fmu import Fmu, HarnessError
 from conftest import build_fmu
 
@@ -32,7 +39,7 @@ def test_paper_scenarios_meet_their_criteria(fmu_dir, tmp_path, name):
     assert saved["limits"] == {"thrust": [0.0, 980.6], "torque": [200.0] * 3, "tau": [165.0, 165.0, 70.0, 70.0, 70.0, 30.0, 30.0]}
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header == cosim.COLUMNS
-    first = dict(zip(header, map(float, (out / "timeseries.csv").read_text().splitlines()[1].split(","))))
+    first = dict(zip(header, map(float, (out / "timeseries.csv").read_text().splitlines()[1].split(",")), strict=True))
     assert first["q[4]"] == pytest.approx(math.radians(102.49), abs=1e-11)  # the hover state (12 digits in the CSV)
     # the world-fixed orientation reference against the turning heading winds joint 7 past
     # its limit (scenario.md): reported, not enforced
@@ -125,7 +132,8 @@ def test_robustified_controller_meets_its_target_also_with_a_mismatched_lag(fmu_
 NOMINAL_EE_MAX_M = 1e-4  # 0.1 mm over [2, 20] s
 
 
-@pytest.mark.parametrize("master,controller", [("feedthrough", {}), ("gs", {}), ("gs", {"sampling.predict": False}), ("jacobi", {})])
+@pytest.mark.parametrize("master,controller",
+                         [("feedthrough", {}), ("gs", {}), ("gs", {"sampling.predict": False}), ("jacobi", {})])
 def test_nominal_tracks_in_every_master(fmu_dir, master, controller):
     sc = scenario.load("nominal")
     sc.controller.update(controller)
@@ -170,12 +178,18 @@ def test_a_master_that_stops_on_any_warning_runs_the_nominal_loop(fmu_dir):
     sc = scenario.load("nominal")
     res = cosim.run(sc, fmu_dir=fmu_dir, master="jacobi", strict=True)
     assert not res.diverged and res.col("t")[-1] == pytest.approx(20.0), res.reason
-    assert [v["joint"] for v in res.joint_limit_violations()] == ["q[7]"]  # still logged as a warning
+    # flagged by the plant's jointLimit[7] output, and logged as a warning, at the same time
+    (violation,) = res.joint_limit_violations()
+    assert violation["joint"] == "q[7]", violation
+    logged = [m for m in res.plant_warnings if "(q[7])" in m]  # one message per episode
+    assert logged and f"at t = {violation['first_time_s']:.3f} s" in logged[0], (violation, logged)
     # the old status, on request, stops such a master when q7 leaves its limit
     sc.plant["jointLimit.stepWarning"] = True
     res = cosim.run(sc, fmu_dir=fmu_dir, master="jacobi", strict=True)
     assert res.diverged and "WARNING" in res.reason and "lwr_a7" in res.reason, res.reason
     assert 4.0 < res.col("t")[-1] < 6.0
+    # the step that stopped the run flagged the joint too
+    assert [v["joint"] for v in res.joint_limit_violations()] == ["q[7]"]
 
 
 def test_unknown_master_is_a_clear_error(fmu_dir):
@@ -189,3 +203,85 @@ def test_the_masters_table(fmu_dir, tmp_path, capsys):
     assert [r["master"] for r in rows] == ["feedthrough", "gs", "gs, sampling.predict = false", "jacobi"]
     assert all(r["ee_position_error_max_m"] <= NOMINAL_EE_MAX_M for r in rows), rows
     assert "| nominal | jacobi |" in capsys.readouterr().out
+
+
+# -- windows, interface, FMPy ---------------------------------------------------------------
+
+
+def test_metrics_windows_come_from_the_scenario(fmu_dir):
+    sc = scenario.load("disturbances")
+    assert sc.metrics == scenario.Metrics(start=2.0, exclude=[(4.0, 6.0), (9.0, 12.0)], peak_heli_push=(4.0, 6.0),
+                                          peak_ee_wrench=(9.0, 12.0))
+    res = cosim.run(sc, fmu_dir=fmu_dir, t_end=10.5)
+    t = res.col("t")
+    err = np.linalg.norm(np.column_stack([res.col(f"ee_err[{k}]") for k in (1, 2, 3)]), axis=1)
+    s = metrics.summary(res)
+    quiet = (t >= 2.0) & ~((t >= 4.0) & (t <= 6.0)) & ~(t >= 9.0)
+    assert s["ee_position_error_max_m"] == np.max(err[quiet])
+    assert s["ee_position_peak_heli_push_m"] == np.max(err[(t >= 4.0) & (t <= 6.0)])
+    assert s["ee_position_peak_ee_wrench_m"] == np.max(err[t >= 9.0])
+    # other windows, other numbers; without a [metrics] table: [2, t_end], nothing excluded, no peaks
+    res.scenario = dataclasses.replace(sc, metrics=scenario.Metrics.from_table({"from": 1.0, "exclude": [[9.0, 12.0]]}))
+    s = metrics.summary(res)
+    assert s["ee_position_error_max_m"] == np.max(err[(t >= 1.0) & (t < 9.0)])
+    assert s["ee_position_peak_heli_push_m"] is None and s["ee_position_peak_ee_wrench_m"] is None
+    res.scenario = dataclasses.replace(sc, metrics=scenario.Metrics())
+    assert metrics.summary(res)["ee_position_error_max_m"] == np.max(err[t >= 2.0]) > s["ee_position_error_max_m"]
+
+
+@pytest.mark.parametrize("table,match", [({"form": 2.0}, "unknown key"), ({"exclude": [[6.0, 4.0]]}, "start <= stop"),
+                                         ({"peak_ee_wrench": 9.0}, "peak_ee_wrench must be a window"),
+                                         ({"from": "2"}, "from must be a number")])
+def test_bad_metrics_tables_are_clear_errors(table, match):
+    with pytest.raises(HarnessError, match=match):
+        scenario.Metrics.from_table(table)
+
+
+def test_interface_arrays_are_named_by_their_base():
+    names = ["base.R[2,1]", "q[10]", "base.R[1,2]", "q[2]", "base.R[1,1]", "qd[1]", "thrust", "base.R[2,2]"]
+    assert interface.array(names, "base.R") == ["base.R[1,1]", "base.R[1,2]", "base.R[2,1]", "base.R[2,2]"]
+    assert interface.array(names, "q") == ["q[2]", "q[10]"]
+    assert interface.index("base.R[2,1]") == (2, 1) and interface.index("thrust") is None
+    with pytest.raises(KeyError, match="tau"):
+        interface.array(names, "tau")
+
+
+def test_the_connection_comes_from_the_model_descriptions(fmu_dir):
+    plant = interface.model_variables(fmu_dir / f"{interface.PLANT}.fmu")
+    ctl = interface.model_variables(fmu_dir / f"{interface.CONTROLLER}.fmu")
+    conns = interface.connections(plant, ctl)
+    state, commands = interface.connected(conns, "plant"), interface.connected(conns, "controller")
+    assert state == [n for n, v in ctl.items() if v.causality == "input"]  # every controller input is fed
+    assert commands[0] == "thrust" and all(plant[n].causality == "input" for n in commands)
+    # every column of the time series has a source the run reads
+    for c in cosim.COLUMNS:
+        src, name = cosim.source(c)
+        assert src not in ("plant", "controller") or name in (plant if src == "plant" else ctl), c
+
+
+def test_fmu_messages_are_per_instance_and_leave_fmpys_own_logger_alone(fmu_dir, capsys):
+    plant = fmu_dir / f"{interface.PLANT}.fmu"
+    good = Fmu(plant, "good")
+    try:
+        with pytest.raises(HarnessError, match="base0.R is not a rotation matrix"):
+            Fmu(plant, "bad", {"base0.R[1,2]": 0.5})
+        assert good.last_error() == "(no message)" and good.log == []
+    finally:
+        good.close()
+    # FMPy's default callbacks still print the FMU's messages (no process-wide logger taken over)
+    with pytest.raises(FMICallException):
+        simulate_fmu(str(plant), stop_time=0.01, start_values={"base0.R[1,2]": 0.5})
+    assert "base0.R is not a rotation matrix" in capsys.readouterr().out
+
+
+def test_the_harness_uses_fmpys_public_api_only():
+    for path in Path(amfmu.__file__).parent.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("fmpy"):
+                assert node.module != "fmpy.logging", path.name
+                for alias in node.names:
+                    assert not alias.name.startswith("_"), (path.name, node.module, alias.name)
+                    assert not (node.module == "fmpy.fmi1" and alias.name in ("calloc", "free")), (path.name, alias.name)
+            if isinstance(node, ast.Attribute):
+                assert node.attr not in ("_functions", "_call", "addLoggerProxy"), (path.name, node.lineno, node.attr)

@@ -8,6 +8,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
+from amfmu.interface import array
 from conftest import ROOT, build_fmu
 from fmi2raw import ERROR, OK, WARNING, Fmu
 
@@ -22,13 +23,6 @@ def plant_fmu():
 @pytest.fixture
 def fmu(plant_fmu):
     return Fmu(plant_fmu)
-
-
-def names(base, n):
-    return [f"{base}[{k}]" for k in range(1, n + 1)]
-
-
-R_NAMES = [f"base.R[{i},{j}]" for i in (1, 2, 3) for j in (1, 2, 3)]
 
 
 def test_plant_fmu_validates(plant_fmu):
@@ -85,7 +79,10 @@ class PinPlant:
 
     def rk4(self, q, v, u, h):
         m = self.model
-        stage = lambda th: pin.integrate(m, q, th)
+
+        def stage(th):
+            return pin.integrate(m, q, th)
+
         a1 = self.accel(q, v, u)
         k1 = v
         th2, v2 = k1 * h / 2, v + a1 * h / 2
@@ -112,27 +109,29 @@ def random_case(rng, model):
     return rng.uniform(-2, 2, 3), R, q, v, u
 
 
+def elements(fmu, values):
+    """{element name: value} for {vector variable of the FMU: values} (the element names from
+    its modelDescription, by index; matrices row-major)."""
+    return {n: float(x) for base, vals in values.items() for n, x in zip(array(fmu.vars, base), np.ravel(vals), strict=True)}
+
+
 def set_case(fmu, c, p, R, q, v, u):
-    params = dict(zip(names("base0.position", 3), p))
-    params.update({f"base0.R[{i+1},{j+1}]": R[i, j] for i in range(3) for j in range(3)})
-    params.update(zip(names("base0.velocity", 3), v[:3]))
-    params.update(zip(names("base0.omega", 3), v[3:6]))
-    params.update(zip(names("q0", 7), q))
-    params.update(zip(names("qd0", 7), v[6:]))
-    fmu.init(c, params=params)
+    fmu.init(c, params=elements(fmu, {"base0.position": p, "base0.R": R, "base0.velocity": v[:3], "base0.omega": v[3:6],
+                                      "q0": q, "qd0": v[6:]}))
     inputs = {"thrust": u["thrust"]}
-    for k in ("torque", "tau", "base.force", "base.moment", "ee.force", "ee.moment"):
-        inputs.update(zip(names(k, len(u[k])), u[k]))
+    inputs.update(elements(fmu, {k: x for k, x in u.items() if k != "thrust"}))
+    assert set(inputs) == {n for n, v in fmu.vars.items() if v.get("causality") == "input"}  # every input of the plant
     assert fmu.set_real(c, list(inputs), list(inputs.values())) == OK
 
 
 def read_state(fmu, c):
-    _, p = fmu.get_real(c, names("base.position", 3))
-    _, R = fmu.get_real(c, R_NAMES)
-    _, vb = fmu.get_real(c, names("base.velocity", 3) + names("base.omega", 3))
-    _, q = fmu.get_real(c, names("q", 7))
-    _, qd = fmu.get_real(c, names("qd", 7))
-    return np.array(p), np.array(R).reshape(3, 3), np.array(q), np.array(vb + qd)
+    def get(base):
+        st, x = fmu.get_real(c, array(fmu.vars, base))
+        assert st == OK, base
+        return np.array(x)
+
+    vb = np.concatenate([get("base.velocity"), get("base.omega"), get("qd")])
+    return get("base.position"), get("base.R").reshape(3, 3), get("q"), vb
 
 
 @pytest.mark.parametrize("horizon,steps", [(1e-3, 1), (1.0, 1000), (1.0, 1)])

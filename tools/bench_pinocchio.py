@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from pinocchio_fixtures import load, pin_q  # noqa: E402
+from pinocchio_fixtures import load, pin_q  # noqa: E402  (a sibling script, importable once its folder is on the path)
 
 
 def so3_exp(w):

@@ -9,9 +9,9 @@ cd "$ROOT"
 source tools/setup.sh
 cargo run --release -q -p fmu-packager
 status=0
-PYTHONPATH="$ROOT/tools" python -m amfmu run all "$@" || status=$?
+amfmu run all "$@" || status=$?
 # the same FMUs in every kind of master (and in libcosim, ecos, FMPy-SSP): results/masters.json
 echo
 echo "== every master =="
-PYTHONPATH="$ROOT/tools" python -m amfmu masters || status=$?
+amfmu masters || status=$?
 exit $status

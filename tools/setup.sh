@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The project's own set-up, idempotent, sourced by tools/main.sh and tools/test.sh:
-#  - a project-local Python venv (.venv) with the pinned requirements.txt;
+#  - a project-local Python venv (.venv) with the pinned requirements.txt and the harness
+#    installed into it (package amfmu, pyproject.toml);
 #  - libclang for bindgen (fmi-sys, fmi) from the PyPI `libclang` wheel in that venv, with
 #    gcc's builtin headers, written to .cargo/config.toml so that plain `cargo` works too;
 #  - Debian's libtbb12 for ecospy (apt-get when run as root, else the command to run).
@@ -24,6 +25,15 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
   "$VENV/bin/python" -m pip install --disable-pip-version-check -q --upgrade pip >&2
   "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$ROOT/requirements.txt" >&2
   echo "$want" > "$STAMP"
+fi
+# the harness as the package amfmu, editable (tools/amfmu as it is): installed again only when
+# pyproject.toml or the checkout's path changes (setuptools is pinned in requirements.txt)
+PKG_STAMP="$VENV/.amfmu.sha256"
+pkg_want="$(sha256sum "$ROOT/pyproject.toml" | cut -d' ' -f1) $ROOT"
+if [ "$(cat "$PKG_STAMP" 2>/dev/null)" != "$pkg_want" ]; then
+  echo "setup: installing the harness (package amfmu, editable)" >&2
+  "$VENV/bin/python" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e "$ROOT" >&2
+  echo "$pkg_want" > "$PKG_STAMP"
 fi
 # ecos (ecospy) loads libtbb.so.12: Debian's libtbb12, installed here when running as root
 if ! "$VENV/bin/python" -c 'import ctypes; ctypes.CDLL("libtbb.so.12")' 2>/dev/null; then

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs every test: formatting and lints (rustfmt, clippy), the Rust workspace (unit,
+# Runs every test: formatting and lints (rustfmt, clippy, ruff), the Rust workspace (unit,
 # property, Pinocchio and FMI integration tests) and the Python suite under tests/. Sets
 # itself up first (tools/setup.sh).
 set -euo pipefail
@@ -13,6 +13,8 @@ echo "== cargo test (release) =="
 cargo test --workspace --release
 echo "== benchmarks, each run once as a test =="
 cargo test --workspace --release --benches
+echo "== ruff =="
+ruff check tools tests
 if compgen -G "tests/test_*.py" > /dev/null; then
   echo "== pytest =="
   python -m pytest -q tests

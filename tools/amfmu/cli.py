@@ -1,17 +1,15 @@
-"""Command line: `python -m amfmu run [all | SCENARIO ...]`, `masters`, `list`, `bench`."""
+"""Command line (`amfmu` or `python -m amfmu`): `run [all | SCENARIO ...]`, `masters`, `list`, `bench`."""
 import argparse
 import json
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 from . import cosim, metrics, plots, scenario
 from .fmu import HarnessError
-
-ROOT = Path(__file__).resolve().parents[2]
+from .interface import ROOT
 
 
 def _progress(label):
@@ -57,14 +55,27 @@ def fmt(v, unit=""):
     return f"{v:.3g}{unit}"
 
 
-def table(summaries):
+def _mm(v):
+    return "-" if v is None else f"{1e3 * v:.3g} mm"
+
+
+def _peak_label(windows, what):
+    """"EE peak 4-6 s" when every scenario has that window, else "EE peak (`what`)"."""
+    if windows and windows[0] is not None and all(w == windows[0] for w in windows):
+        return f"EE peak {windows[0][0]:g}-{windows[0][1]:g} s [m]"
+    return f"EE peak ({what}) [m]"
+
+
+def table(summaries, metrics=None):
+    """The closing table; `metrics`: the scenarios' scenario.Metrics (for the peak windows' labels)."""
+    metrics = metrics or []
     rows = [
         ("diverged", "diverged", ""),
         ("t_end [s]", "t_end", ""),
         ("EE err max [m]", "ee_position_error_max_m", ""),
         ("EE err rms [m]", "ee_position_error_rms_m", ""),
-        ("EE peak 4-6 s [m]", "ee_position_peak_heli_push_m", ""),
-        ("EE peak 9-12 s [m]", "ee_position_peak_ee_wrench_m", ""),
+        (_peak_label([m.peak_heli_push for m in metrics], "push"), "ee_position_peak_heli_push_m", ""),
+        (_peak_label([m.peak_ee_wrench for m in metrics], "wrench"), "ee_position_peak_ee_wrench_m", ""),
         ("EE orient. max [rad]", "ee_orientation_error_max_rad", ""),
         ("CoM err max [m]", "com_error_max_m", ""),
         ("UAV e_R max", "uav_attitude_error_max_rad", ""),
@@ -122,7 +133,8 @@ def cmd_run(args):
     summaries = []
     for sc in scs:
         print(f"running {sc.name} ({args.master}): {sc.description}", flush=True)
-        s = run_one(sc, out_root, args.fmu_dir, make_plots=not args.no_plots, t_end=args.t_end, master=args.master, strict=args.strict)
+        s = run_one(sc, out_root, args.fmu_dir, make_plots=not args.no_plots, t_end=args.t_end, master=args.master,
+                    strict=args.strict)
         if s["diverged"]:
             print(f"  {sc.name} stopped: diverged ({s['divergence']})", flush=True)
         for c in s["checks"]:
@@ -130,7 +142,7 @@ def cmd_run(args):
                 print(f"  {sc.name}: check {c['name']} failed: {fmt(c['value'])} > {c['limit']:g}", flush=True)
         summaries.append(s)
     print()
-    print(table(summaries))
+    print(table(summaries, [sc.metrics for sc in scs]))
     print(f"\nresults in {out_root}/<scenario>/ (timeseries.csv, summary.json, fig3..fig6 PNG)")
     failed = [s["scenario"] for s in summaries if not s["report_only"] and not all(c["passed"] for c in s["checks"])]
     return 1 if failed else 0
@@ -155,7 +167,8 @@ def cmd_masters(args):
             s = metrics.summary(cosim.run(sc, fmu_dir=args.fmu_dir, master=master))
             label = master + "".join(f", {k} = {str(v).lower()}" for k, v in params.items())
             rows.append({"scenario": name, "master": label, "diverged": s["diverged"],
-                         "ee_position_error_max_m": s["ee_position_error_max_m"], "ee_position_error_rms_m": s["ee_position_error_rms_m"]})
+                         "ee_position_error_max_m": s["ee_position_error_max_m"],
+                         "ee_position_error_rms_m": s["ee_position_error_rms_m"]})
             print(f"  {name} / {label}: EE max {fmt(s['ee_position_error_max_m'])} m", flush=True)
     if "nominal" in names and not args.no_engines:
         with tempfile.TemporaryDirectory() as d:
@@ -170,15 +183,15 @@ def cmd_masters(args):
                     row = {"scenario": "nominal", "master": f"{engine} (SSP)", "diverged": None, "ee_position_error_max_m": None,
                            "ee_position_error_rms_m": None, "error": f"unavailable: {e}"}
                 rows.append(row)
-                print(f"  nominal / {row['master']}: EE max {fmt(row['ee_position_error_max_m'])} m {row.get('error') or ''}", flush=True)
+                ee_max = fmt(row["ee_position_error_max_m"])
+                print(f"  nominal / {row['master']}: EE max {ee_max} m {row.get('error') or ''}", flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "masters.json").write_text(json.dumps(rows, indent=2))
-    mm = lambda v: "-" if v is None else f"{1e3 * v:.3g} mm"  # noqa: E731
     lines = ["| scenario | master | EE max [2, 20] s (outside the windows) | EE RMS |", "|---|---|---|---|"]
     for r in rows:
-        state = "diverged" if r["diverged"] else mm(r["ee_position_error_max_m"])
-        lines.append(f"| {r['scenario']} | {r['master']} | {state} | {mm(r['ee_position_error_rms_m'])} |")
+        state = "diverged" if r["diverged"] else _mm(r["ee_position_error_max_m"])
+        lines.append(f"| {r['scenario']} | {r['master']} | {state} | {_mm(r['ee_position_error_rms_m'])} |")
     print("\n".join(lines))
     print(f"\n(also in {out / 'masters.json'})")
     bad = [r for r in rows if r["diverged"]]
@@ -196,7 +209,7 @@ def cmd_bench(args):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m amfmu", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="amfmu", description=__doc__.splitlines()[0])
     ap.add_argument("--fmu-dir", default=str(cosim.FMU_DIR), help="folder with the two .fmu files (default target/fmu)")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run scenarios (default: all) and write results/<scenario>/")

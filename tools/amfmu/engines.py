@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import reference, ssp
+from . import interface, reference, ssp
 
 EE = [f"ee.position[{k}]" for k in (1, 2, 3)]
 Q = [f"q[{k}]" for k in range(1, 8)]
@@ -103,7 +103,7 @@ def reference_parameters(ssp_path) -> dict:
     overrides = {n: float(v) for n, (_, v) in ssp.parameter_sets(ssp_path).get("controller", {}).items()
                  if n.startswith("reference.")}
     with tempfile.TemporaryDirectory() as d, zipfile.ZipFile(ssp_path) as z:
-        fmu = z.extract(f"resources/{ssp.CONTROLLER}.fmu", d)
+        fmu = z.extract(f"resources/{interface.CONTROLLER}.fmu", d)
         return reference.parameters(fmu, overrides)
 
 
@@ -322,9 +322,8 @@ ENGINES = {"libcosim": run_libcosim, "ecos": run_ecos, "fmpy": run_fmpy}
 
 
 def _run_isolated(engine, ssp_path, step, t_end, timeout):
-    tools = str(Path(__file__).resolve().parents[1])
+    # the child imports amfmu as this process does: the package installed in this interpreter
     env = dict(os.environ)
-    env["PYTHONPATH"] = tools + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     with tempfile.TemporaryDirectory(prefix="amfmu-engine-") as d:
         out = Path(d) / "result.npz"
         # the engines unpack the SSP and the FMUs into the temporary folder and ecos, and FMPy
@@ -353,7 +352,8 @@ def _run_isolated(engine, ssp_path, step, t_end, timeout):
         error = f"an FMU reported an error and ecos went on (it ignores FMI status codes): {ecos_errors[0].strip()}"
     elif error:
         # the FMU's own (first) error message, as the engine logged it
-        fmu = [ln.strip() for ln in log.splitlines() if "status=error" in ln or "status=fatal" in ln or ln.startswith(("[ERROR]", "[FATAL]"))]
+        fmu = [ln.strip() for ln in log.splitlines()
+               if "status=error" in ln or "status=fatal" in ln or ln.startswith(("[ERROR]", "[FATAL]"))]
         if fmu and fmu[0] not in error:
             error += f" | FMU: {fmu[0]}"
     res = EngineResult(engine, z["t"], z["ee"], z["q"], z["thrust"], float(t_end), meta["wall_time"], error,

@@ -1,51 +1,74 @@
-"""summary.json: the numbers the checks and the closing table read."""
+"""summary.json: the numbers the checks and the closing table read.
+
+The time windows come from the scenario (`[metrics]`, scenario.Metrics: `from`, `exclude`,
+the peak windows). Two metrics carry their time in their name and so keep it fixed here:
+`saturated_fraction_after_1s*` (SATURATION_FROM) and `ee_position_error_after_13s_max_m`
+(RECOVERED_FROM)."""
+
 import numpy as np
 
-from .cosim import Result
+from .cosim import COL, Result
+from .scenario import Metrics
+
+SATURATION_FROM = 1.0  # s: saturated_fraction_after_1s, ..._outside_windows
+RECOVERED_FROM = 13.0  # s: ee_position_error_after_13s_max_m
 
 
-def window_mask(t, t_end):
-    """t in [2, T] outside [4, 6] and [9, 12]."""
-    return (t >= 2.0) & (t <= t_end) & ~((t >= 4.0) & (t <= 6.0)) & ~((t >= 9.0) & (t <= 12.0))
+def outside(t, windows) -> np.ndarray:
+    """t outside every closed window [a, b] of `windows`."""
+    m = np.ones(t.shape, dtype=bool)
+    for a, b in windows:
+        m &= ~((t >= a) & (t <= b))
+    return m
+
+
+def window_mask(t, t_end, metrics: Metrics) -> np.ndarray:
+    """t in [from, t_end] outside the excluded windows."""
+    return (t >= metrics.start) & (t <= t_end) & outside(t, metrics.exclude)
 
 
 def _max(x):
     return float(np.max(x)) if x.size else None
 
 
+def _peak(err, t, window):
+    return None if window is None else _max(err[(t >= window[0]) & (t <= window[1])])
+
+
 def summary(res: Result) -> dict:
+    w = res.scenario.metrics
     t = res.col("t")
-    ee_err = np.linalg.norm(res.data[:, _cols(res, "ee_err")], axis=1)
+    ee_err = np.linalg.norm(res.data[:, _cols("ee_err")], axis=1)
     ang = res.col("ee_angle_err")
-    com_err = np.linalg.norm(res.data[:, _cols(res, "com_err")], axis=1)
-    e_r = np.linalg.norm(res.data[:, _cols(res, "eR")], axis=1)
-    m = window_mask(t, t[-1])
-    after2 = t >= 2.0
-    cmd = res.data[:, _cols(res, "thrust_cmd") + _cols(res, "torque_cmd") + _cols(res, "tau_cmd")]
-    raw = res.data[:, _cols(res, "thrust_raw") + _cols(res, "torque_raw") + _cols(res, "tau_raw")]
+    com_err = np.linalg.norm(res.data[:, _cols("com_err")], axis=1)
+    e_r = np.linalg.norm(res.data[:, _cols("eR")], axis=1)
+    m = window_mask(t, t[-1], w)
+    after = t >= w.start
+    cmd = res.data[:, _cols("thrust_cmd") + _cols("torque_cmd") + _cols("tau_cmd")]
+    raw = res.data[:, _cols("thrust_raw") + _cols("torque_raw") + _cols("tau_raw")]
     saturated = np.any(np.abs(raw - cmd) > 1e-9, axis=1)
-    late = t >= 1.0
-    quiet = ~((t >= 4.0) & (t <= 6.0)) & ~((t >= 9.0) & (t <= 12.0))
+    late = t >= SATURATION_FROM
+    quiet = outside(t, w.exclude)
     names = ["thrust", "torque[1]", "torque[2]", "torque[3]"] + [f"tau[{k}]" for k in range(1, 8)]
     inputs = {n: {"min": float(np.min(cmd[:, i])), "max": float(np.max(cmd[:, i]))} for i, n in enumerate(names)}
     s = {
         "scenario": res.scenario.name,
-        "master": getattr(res, "master", "feedthrough"),
+        "master": res.master,
         # the controller's outputs of each row belong to that row's time (sampling.lawTime)
-        "controller_law_time_offset_max_s": float(getattr(res, "law_time_offset", 0.0)),
+        "controller_law_time_offset_max_s": float(res.law_time_offset),
         # whether the controller predicted (it tells Jacobi from Gauss-Seidel: sampling.detectOrder)
-        "controller_sampling": getattr(res, "controller_order", None),
+        "controller_sampling": res.controller_order,
         "diverged": bool(res.diverged),
         "divergence": res.reason or None,
         "t_end": float(t[-1]),
         "ee_position_error_max_m": _max(ee_err[m]),
         "ee_position_error_rms_m": float(np.sqrt(np.mean(ee_err[m] ** 2))) if m.any() else None,
-        "ee_position_peak_heli_push_m": _max(ee_err[(t >= 4.0) & (t <= 6.0)]),
-        "ee_position_peak_ee_wrench_m": _max(ee_err[(t >= 9.0) & (t <= 12.0)]),
-        "ee_position_error_after_13s_max_m": _max(ee_err[t >= 13.0]),
+        "ee_position_peak_heli_push_m": _peak(ee_err, t, w.peak_heli_push),
+        "ee_position_peak_ee_wrench_m": _peak(ee_err, t, w.peak_ee_wrench),
+        "ee_position_error_after_13s_max_m": _max(ee_err[t >= RECOVERED_FROM]),
         "ee_orientation_error_max_rad": _max(ang[m]),
-        "com_error_max_m": _max(com_err[after2]),
-        "uav_attitude_error_max_rad": _max(e_r[after2]),
+        "com_error_max_m": _max(com_err[after]),
+        "uav_attitude_error_max_rad": _max(e_r[after]),
         "inputs": inputs,
         "limits": res.limits,
         "saturated_fraction_after_1s": float(np.mean(saturated[late])) if late.any() else None,
@@ -59,9 +82,7 @@ def summary(res: Result) -> dict:
     return s
 
 
-def _cols(res, prefix):
-    from .cosim import COL
-
+def _cols(prefix):
     return [i for c, i in COL.items() if c == prefix or c.startswith(prefix + "[")]
 
 

@@ -1,11 +1,10 @@
 """Figures 3–6 of the paper from one run: end-effector and CoM per axis against their
 references, orientation errors, inputs with their limits; disturbance windows shaded."""
 import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
+matplotlib.use("Agg")  # files only, no display: before pyplot is imported
+import matplotlib.pyplot as plt  # noqa: E402  (must follow matplotlib.use)
 
 SHADES = {"base": ("tab:green", "push on the helicopter"), "ee": ("tab:orange", "wrench on the end-effector")}
 

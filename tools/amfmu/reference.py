@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-CONTROLLER_FMU = ROOT / "target" / "fmu" / "AerialManipulatorController.fmu"
+from .interface import CONTROLLER, FMU_DIR
+
+CONTROLLER_FMU = FMU_DIR / f"{CONTROLLER}.fmu"
 
 # the parameters eq (28) needs (names as in the controller's modelDescription)
 NAMES = ["reference.center[1]", "reference.center[2]", "reference.center[3]", "reference.basicAmplitude",

@@ -1,13 +1,13 @@
 """The closed loop as an SSP 1.0 archive: `SystemStructure.ssd` plus both FMUs under
 `resources/`, components `plant` and `controller`, connected by variable name both ways.
 
-The connection is derived from the two modelDescriptions, never from value references: every
-Real output of one FMU that is a Real input of the other under the same name (plant state ->
-controller, commands -> plant). The plant's wrench inputs have no counterpart and stay at
-their start values. Parameter overrides become inline SSV parameter sets (ParameterBindings),
-checked against the modelDescriptions first (libcosim only logs a warning for an unknown
-name). The SSD uses the literal prefixes ssd/ssc/ssv/osp: libcosim and ecos match element
-names with their prefixes."""
+The connection is derived from the two modelDescriptions, never from value references, by the
+function the co-simulation master uses too (interface.connections): every Real output of one
+FMU that is a Real input of the other under the same name (plant state -> controller, commands
+-> plant). The plant's wrench inputs have no counterpart and stay at their start values.
+Parameter overrides become inline SSV parameter sets (ParameterBindings), checked against the
+modelDescriptions first (libcosim only logs a warning for an unknown name). The SSD uses the
+literal prefixes ssd/ssc/ssv/osp: libcosim and ecos match element names with their prefixes."""
 import math
 import shutil
 import zipfile
@@ -15,11 +15,8 @@ from pathlib import Path
 
 from lxml import etree
 
-ROOT = Path(__file__).resolve().parents[2]
-FMU_DIR = ROOT / "target" / "fmu"
-PLANT = "AerialManipulatorPlant"
-CONTROLLER = "AerialManipulatorController"
-COMPONENTS = {"plant": PLANT, "controller": CONTROLLER}
+from .interface import COMPONENTS, FMU_DIR, connections, model_variables
+
 SYSTEM = "AerialManipulator"
 PARAMETER_SET = "parameters"  # the name of every inline parameter set (ecos selects sets by name)
 # unconnected plant outputs exposed as connectors, so that FMPy's simulate_ssp (which records
@@ -48,27 +45,6 @@ def schema_dir() -> Path:
     if not (d / "SystemStructureDescription.xsd").is_file():
         raise FileNotFoundError(f"no SSP schema in {d}")
     return d
-
-
-def model_variables(fmu_path):
-    """name -> fmpy ScalarVariable of an FMU."""
-    from fmpy import read_model_description
-
-    return {v.name: v for v in read_model_description(str(fmu_path)).modelVariables}
-
-
-def connections(plant_vars, controller_vars):
-    """(start component, end component, variable name) for every Real output of one side that
-    is a Real input of the other under the same name, in modelDescription order."""
-    out = []
-    sides = {"plant": plant_vars, "controller": controller_vars}
-    for a, b in (("plant", "controller"), ("controller", "plant")):
-        va, vb = sides[a], sides[b]
-        for name, v in va.items():
-            w = vb.get(name)
-            if v.causality == "output" and v.type == "Real" and w is not None and w.causality == "input" and w.type == "Real":
-                out.append((a, b, name))
-    return out
 
 
 def _ssv_value(var, value):

@@ -24,6 +24,16 @@ fn dexp_inv<const NV: usize>(theta: &Vec6, xi: &SVector<f64, NV>) -> SVector<f64
     out
 }
 
+/// Most RK4 substeps one interval may take (about 0.4 s of 4-ABA steps on the development
+/// machine): the plant refuses a longer step, the controller's prediction a longer interval.
+pub const MAX_SUBSTEPS: f64 = 1e5;
+
+/// The number of equal substeps of at most `max_step` (and at least `min`) for an interval
+/// `h`: the rule the plant integrates by, and the controller predicts by.
+pub fn substeps(h: f64, max_step: f64, min: f64) -> f64 {
+    ((h / max_step) * (1.0 - 1e-12)).ceil().max(min)
+}
+
 /// One RK4 step of `(x, v)` with `v̇ = f(x)` (`f` sees the stage state, velocity included).
 pub fn rk4_step<const N: usize, const NV: usize, E>(
     x: &State<N, NV>,

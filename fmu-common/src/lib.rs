@@ -212,6 +212,17 @@ pub struct Commands {
     pub tau: SVector<f64, 7>,
 }
 
+impl Commands {
+    /// As the generalized force they command, `[0, 0, f; μ; τ]` (body-frame base wrench).
+    pub fn generalized(&self) -> SVector<f64, 13> {
+        let mut u = SVector::<f64, 13>::zeros();
+        u[2] = self.thrust;
+        u.fixed_rows_mut::<3>(3).copy_from(&self.torque);
+        u.fixed_rows_mut::<7>(6).copy_from(&self.tau);
+        u
+    }
+}
+
 impl CommandVrs {
     /// The outputs' dependencies (`depends`: the controller's inputs) are declared by the
     /// caller through `out`.

@@ -39,6 +39,8 @@ pub struct ControllerParams {
     pub predict_max_step: f64,
     /// Add the last prediction's residual (what the model lacked) to the next prediction.
     pub correct_prediction: bool,
+    /// Tell a Jacobi master from a Gauss-Seidel one from the first predictions.
+    pub detect_order: bool,
 }
 
 impl Default for ControllerParams {
@@ -57,6 +59,7 @@ impl Default for ControllerParams {
             predict: true,
             predict_max_step: 1e-3,
             correct_prediction: true,
+            detect_order: true,
         }
     }
 }
@@ -168,11 +171,10 @@ impl Controller {
         &mut self,
         x0: &AerialManipulatorState,
         dt: f64,
-        thrust: f64,
-        torque: &V3,
-        tau: &V7,
+        issued: &fmu_common::Commands,
         residual: &V13,
     ) -> Result<AerialManipulatorState, PredictError> {
+        let (thrust, torque, tau) = (issued.thrust, &issued.torque, &issued.tau);
         let (p, rs) = (&self.params, &self.robust);
         let l = &p.limits;
         let u = Actuation {

@@ -83,6 +83,7 @@ pub fn params(v: &Values) -> Result<ControllerParams, String> {
     p.predict = v.boolean[r.predict as usize];
     p.predict_max_step = v.real[r.predict_max_step as usize];
     p.correct_prediction = v.boolean[r.correct_prediction as usize];
+    p.detect_order = v.boolean[r.detect_order as usize];
     p.cond_max = v.real[r.cond_max as usize];
     p.thrust_floor = v.real[r.thrust_floor as usize];
     Ok(p)
@@ -234,7 +235,7 @@ impl ControllerFmu {
                 self.holding = false;
                 // the measurement of a time that was predicted from a measurement: what the
                 // model missed over that interval
-                let correct = self.ctl.as_ref().is_some_and(|c| c.params.correct_prediction);
+                let (correct, detect) = self.ctl.as_ref().map_or((false, false), |c| (c.params.correct_prediction, c.params.detect_order));
                 match self.predicted {
                     Some(p) if p.from_measured && p.time == inputs_time => {
                         let r = predict::residual(&p.residual, &x.v, &p.x.v, p.dt);
@@ -243,7 +244,7 @@ impl ControllerFmu {
                         // used only once the master is known to be Jacobi: in a Gauss-Seidel
                         // master the residual is the command change, and feeding it back
                         // would be unstable
-                        let jacobi = self.order.gauss_seidel == Some(false) || !v.boolean[vrs().detect_order as usize];
+                        let jacobi = self.order.gauss_seidel == Some(false) || !detect;
                         self.residual = if correct && jacobi { r } else { V13::zeros() };
                     }
                     _ => {}
@@ -273,17 +274,6 @@ impl ControllerFmu {
         }
     }
 
-    /// The commands as output, as a generalized force `[0, 0, f; μ; τ]`.
-    fn command(v: &Values) -> V13 {
-        let r = vrs();
-        let mut u = V13::zeros();
-        let c = r.commands.read(v);
-        u[2] = c.thrust;
-        u.fixed_rows_mut::<3>(3).copy_from(&c.torque);
-        u.fixed_rows_mut::<7>(6).copy_from(&c.tau);
-        u
-    }
-
     /// One sample of the order detector (`sampling.detectOrder`): with the residual `r` of
     /// prediction `p` (which assumed the command held before its read) and the command the
     /// read produced, `g = M⁻¹ (u_new − u_assumed)` is what `r` would be if the master had
@@ -291,10 +281,10 @@ impl ControllerFmu {
     /// The regression coefficient of `r` on `g` is ≈ 1 then and ≈ 0 for a Jacobi master.
     fn detect_order(&mut self, v: &Values, p: &Prediction, r: &V13, log: &Logger) {
         let Some(ctl) = self.ctl.as_ref() else { return };
-        if !v.boolean[vrs().detect_order as usize] || self.order.gauss_seidel.is_some() {
+        if !ctl.params.detect_order || self.order.gauss_seidel.is_some() {
             return;
         }
-        let mut du = Self::command(v) - p.command;
+        let mut du = vrs().commands.read(v).generalized() - p.command;
         // through the actuator model, a command change acts on thrust and body torques only
         // by the lag's mean response over the interval
         let lag = ctl.params.robust.lag_time_constant;
@@ -361,18 +351,17 @@ impl ControllerFmu {
         // model on, whose lag inversion amplifies a step's lead into noise that hides the order,
         // it is evaluated at the inputs' time instead (right for Gauss-Seidel, a step late for
         // Jacobi) and the prediction is made only to learn the order
-        let detect = v.boolean[vrs().detect_order as usize];
+        let detect = ctl.params.detect_order;
         let undecided = detect && self.order.gauss_seidel.is_none();
         let lag = ctl.params.robust.lag_time_constant > 0.0;
         let predicting = ctl.params.predict && (!detect || self.order.gauss_seidel == Some(false) || (undecided && !lag));
         let probing = ctl.params.predict && undecided && lag && base.measured;
         let (t_law, x) = if (predicting || probing) && t > base.time {
             self.advance_robust(base.time);
-            let r = vrs();
-            let c = r.commands.read(v);
+            let c = vrs().commands.read(v);
             let ctl = self.ctl.as_mut().expect("controller built at initialization");
             let x = ctl
-                .predict(&base.x, t - base.time, c.thrust, &c.torque, &c.tau, &self.residual)
+                .predict(&base.x, t - base.time, &c, &self.residual)
                 .map_err(|e| format!("at t = {t} s (sampling.predict, from the state of t = {} s): {e}", base.time))?;
             self.predicted = Some(Prediction {
                 time: t,
@@ -380,7 +369,7 @@ impl ControllerFmu {
                 dt: t - base.time,
                 from_measured: base.measured,
                 residual: self.residual,
-                command: Self::command(v),
+                command: c.generalized(),
                 used: predicting,
             });
             if predicting {

@@ -13,12 +13,8 @@
 //! prediction ([`residual`]).
 
 use crate::types::*;
-use dynamics::{
-    kinematics::forward_kinematics_no_derivatives, rk4_step_timed, AerialManipulator, AerialManipulatorData, AerialManipulatorState,
-};
-
-/// More substeps than this in one prediction is an error, not a long call.
-pub const MAX_SUBSTEPS: usize = 100_000;
+use dynamics::rk4::{substeps, MAX_SUBSTEPS};
+use dynamics::{rk4_step_timed, AerialManipulator, AerialManipulatorData, AerialManipulatorState};
 
 /// What acts on the predicted system over the interval.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,11 +91,6 @@ impl std::fmt::Display for PredictError {
     }
 }
 
-/// The number of equal substeps of at most `max_step` for an interval `dt` (the plant's rule).
-pub fn substeps(dt: f64, max_step: f64) -> f64 {
-    ((dt / max_step) * (1.0 - 1e-12)).ceil().max(1.0)
-}
-
 /// The state `dt` after `x0` under `u` (`dt > 0`), integrated like the plant.
 pub fn predict(
     model: &AerialManipulator,
@@ -109,8 +100,8 @@ pub fn predict(
     max_step: f64,
     u: &Actuation,
 ) -> Result<AerialManipulatorState, PredictError> {
-    let n = substeps(dt, max_step);
-    if !(n <= MAX_SUBSTEPS as f64) {
+    let n = substeps(dt, max_step, 1.0);
+    if !(n <= MAX_SUBSTEPS) {
         return Err(PredictError::TooLong { dt, substeps: n });
     }
     let n = n as usize;
@@ -118,11 +109,9 @@ pub fn predict(
     let mut x = *x0;
     for i in 0..n {
         let t0 = i as f64 * h;
-        x = rk4_step_timed(&x, h, |tau_s, s| {
-            forward_kinematics_no_derivatives(model, data, s);
-            dynamics::aba_after_kinematics(model, data, &u.generalized(t0 + tau_s), &[]).map(|a| a + u.residual)
-        })
-        .map_err(|_| PredictError::SingularMassMatrix)?;
+        // (the plant's accelerations: ABA, no external wrenches the controller knows of)
+        x = rk4_step_timed(&x, h, |tau_s, s| dynamics::aba(model, data, s, &u.generalized(t0 + tau_s), &[]).map(|a| a + u.residual))
+            .map_err(|_| PredictError::SingularMassMatrix)?;
         if !x.is_finite() {
             return Err(PredictError::NonFinite);
         }

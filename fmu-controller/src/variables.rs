@@ -72,7 +72,7 @@ variables! {
                 "Add to each prediction what the last one missed: the measured minus the predicted velocity over its interval, a \
                  generalized acceleration of the unmodelled forces (external wrenches, actuator lag, gyroscope), one interval old",
             ));
-        pub detect_order: Vr = t.add(Var::boolean("sampling.detectOrder").parameter().start_bool(true).describe(
+        pub detect_order: Vr = t.add(Var::boolean("sampling.detectOrder").parameter().start_bool(d.detect_order).describe(
                 "Tell from the first 20 predictions whether the master applies the outputs over the step after the read (Jacobi: \
                  keep predicting) or over the step before it (Gauss-Seidel, controller first: stop predicting, evaluate at the \
                  inputs' time): the residual of each prediction regressed on the acceleration of the command change",

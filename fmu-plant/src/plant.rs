@@ -77,9 +77,9 @@ pub struct Outputs {
     pub energy: f64,
 }
 
-/// Most RK4 substeps one communication step may take (about 0.4 s on the development
-/// machine): a longer step is refused (fmi2Discard), never computed for minutes.
-pub const MAX_SUBSTEPS: f64 = 1e5;
+/// Most RK4 substeps one communication step may take: a longer step is refused
+/// (fmi2Discard), never computed for minutes.
+pub use dynamics::rk4::MAX_SUBSTEPS;
 
 pub struct Plant {
     pub model: AerialManipulator,
@@ -157,7 +157,7 @@ impl Plant {
 
     /// The number of RK4 substeps a step of length `h` takes.
     pub fn substeps(&self, h: f64) -> f64 {
-        ((h / self.params.max_step) * (1.0 - 1e-12)).ceil().max(self.params.substeps as f64)
+        dynamics::rk4::substeps(h, self.params.max_step, self.params.substeps as f64)
     }
 
     /// Advances by `h` with the inputs held (clamped first). Returns which were clamped.

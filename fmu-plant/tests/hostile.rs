@@ -20,19 +20,15 @@ fn extreme_initial_states_are_refused_with_their_limits() {
         i.enter_initialization_mode().unwrap();
         let e = i.set_real(&[vr], &[x]).unwrap_err();
         assert!(e.contains(&format!("value {x} for '{name}' is outside [")), "{e}");
-        // at the limit: exit initialization gives finite outputs or a clear error
+        // at the limit: initialization succeeds and every Real is finite
         let lim = if x < 0.0 { -1e3 } else { 1e3 };
         i.set_real(&[vr], &[lim]).unwrap();
-        match i.exit_initialization_mode() {
-            Ok(_) => {
-                let reals: Vec<u32> =
-                    <PlantFmu as FmuModel>::description().table.vars.iter().filter(|v| v.ty == VarType::Real).map(|v| v.vr).collect();
-                let mut out = vec![0.0; reals.len()];
-                i.get_real(&reals, &mut out).unwrap();
-                assert!(out.iter().all(|x| x.is_finite()), "{name} = {lim}: a Real is not finite");
-            }
-            Err(e) => assert!(e.contains("not finite") || e.contains("parameter"), "{e}"),
-        }
+        i.exit_initialization_mode().unwrap();
+        let reals: Vec<u32> =
+            <PlantFmu as FmuModel>::description().table.vars.iter().filter(|v| v.ty == VarType::Real).map(|v| v.vr).collect();
+        let mut out = vec![0.0; reals.len()];
+        i.get_real(&reals, &mut out).unwrap();
+        assert!(out.iter().all(|x| x.is_finite()), "{name} = {lim}: a Real is not finite");
     }
 }
 

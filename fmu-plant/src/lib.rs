@@ -56,7 +56,9 @@ pub fn build_plant(v: &Values, resources: Option<&std::path::Path>) -> Result<(P
             });
         }
     }
-    let params = PlantParams { limits, rotors, max_step: v.real[r.max_step as usize], substeps: v.integer[r.substeps as usize] as usize };
+    let lag: [f64; 4] = std::array::from_fn(|k| if k == 0 { v.real[r.lag_thrust as usize] } else { v.real[r.lag_torque as usize + k - 1] });
+    let params =
+        PlantParams { limits, rotors, max_step: v.real[r.max_step as usize], substeps: v.integer[r.substeps as usize] as usize, lag };
     let mut v0 = SVector::<f64, 13>::zeros();
     v0.fixed_rows_mut::<3>(0).copy_from(&v3(v, r.base0_velocity));
     v0.fixed_rows_mut::<3>(3).copy_from(&v3(v, r.base0_omega));
@@ -94,10 +96,11 @@ impl PlantFmu {
         self.plant.as_mut().expect("plant built at initialization")
     }
 
-    /// Writes the feedthrough outputs (applied inputs, clamp flags) from the inputs.
+    /// Writes the applied inputs (clamped, lagged channels from the lag's state) and the
+    /// clamp flags.
     fn write_applied(&mut self, v: &mut Values) {
         let r = vrs();
-        let (a, c) = self.plant().clamp(&inputs(v));
+        let (a, c) = self.plant().applied(&inputs(v));
         v.real[r.applied_thrust as usize] = a.thrust;
         put3(v, r.applied_torque, &a.torque);
         v.reals_mut(r.applied_tau, 7).copy_from_slice(a.tau.as_slice());
@@ -171,8 +174,14 @@ impl FmuModel for PlantFmu {
 
     fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String> {
         let (plant, source) = build_plant(v, self.resources.as_deref())?;
+        let lag = if plant.has_lag() {
+            let t = plant.params.lag;
+            format!("T = {} s (thrust), [{}, {}, {}] s (torques), from the first step's inputs", t[0], t[1], t[2], t[3])
+        } else {
+            "off".into()
+        };
         log.info(&format!(
-            "robot '{}' from {source}: {} joints, total mass {:.3} kg, gyroscope {}",
+            "robot '{}' from {source}: {} joints, total mass {:.3} kg, gyroscope {}, actuator lag {lag}",
             plant.model.name,
             plant.model.bodies.len(),
             plant.model.total_mass,
@@ -229,6 +238,13 @@ impl FmuModel for PlantFmu {
                 w.f64s(p.x.r.as_slice());
                 w.f64s(p.x.q.as_slice());
                 w.f64s(p.x.v.as_slice());
+                match p.lag {
+                    None => w.u8(0),
+                    Some(y) => {
+                        w.u8(1);
+                        w.f64s(&y);
+                    }
+                }
             }
         }
         for b in self.outside {
@@ -246,6 +262,17 @@ impl FmuModel for PlantFmu {
             r.f64s(x.r.as_mut_slice())?;
             r.f64s(x.q.as_mut_slice())?;
             r.f64s(x.v.as_mut_slice())?;
+            let lag = if r.u8()? == 1 {
+                let mut y = [0.0; 4];
+                r.f64s(&mut y)?;
+                if let Some(k) = y.iter().position(|x| !x.is_finite()) {
+                    let name = ["applied.thrust", "applied.torque[1]", "applied.torque[2]", "applied.torque[3]"][k];
+                    return Err(format!("the FMU state's actuator lag state {name} = {} is not finite", y[k]));
+                }
+                Some(y)
+            } else {
+                None
+            };
             // the parameters in the saved values define the plant
             let key = parameter_key(v);
             if self.plant.is_none() || self.built_from.as_ref() != Some(&key) {
@@ -253,6 +280,7 @@ impl FmuModel for PlantFmu {
                 self.built_from = Some(key);
             }
             self.plant().x = x;
+            self.plant().lag = lag;
             self.limit_status = v.boolean[vrs().joint_limit_warning as usize];
         } else if initialized {
             return Err("the FMU state of an initialized instance holds no plant state".into());

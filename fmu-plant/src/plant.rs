@@ -1,6 +1,6 @@
-//! The plant's simulation, without FMI: input clamping to the actuator limits, the rotor
-//! gyroscope, external wrenches, fixed-step RK4 on SE(3) × R⁷ over a held input, and the
-//! derived outputs.
+//! The plant's simulation, without FMI: input clamping to the actuator limits, the
+//! first-order actuator lag on thrust and body torques, the rotor gyroscope, external
+//! wrenches, fixed-step RK4 on SE(3) × R⁷ over a held input, and the derived outputs.
 
 use dynamics::spatial::{Mat3, Vec3};
 use dynamics::*;
@@ -39,11 +39,24 @@ pub struct PlantParams {
     /// `max(substeps, ceil(h / max_step))` equal substeps.
     pub max_step: f64,
     pub substeps: usize,
+    /// Time constants `T` of the first-order actuator lag `T ẏ = u − y` on the thrust and
+    /// the three body torques (in that order), s; 0: that channel has no lag.
+    pub lag: [f64; 4],
 }
 
 impl Default for PlantParams {
     fn default() -> Self {
-        PlantParams { limits: Limits::default(), rotors: Vec::new(), max_step: 1e-3, substeps: 1 }
+        PlantParams { limits: Limits::default(), rotors: Vec::new(), max_step: 1e-3, substeps: 1, lag: [0.0; 4] }
+    }
+}
+
+/// The first-order lag `T ẏ = u − y` of one channel under a held `u`, in closed form:
+/// `y(τ) = u + (y₀ − u) e^(−τ/T)` (`T = 0`: `y = u`).
+pub fn lag_value(y0: f64, u: f64, time_constant: f64, tau: f64) -> f64 {
+    if time_constant > 0.0 {
+        u + (y0 - u) * (-tau / time_constant).exp()
+    } else {
+        u
     }
 }
 
@@ -86,6 +99,10 @@ pub struct Plant {
     data: Box<AerialManipulatorData>,
     pub params: PlantParams,
     pub x: AerialManipulatorState,
+    /// The actuator lag's state: the thrust and body torques acting on the base now (the
+    /// lagged, clamped commands); `None` until the first step, which starts it at that step's
+    /// clamped inputs (trimmed actuators).
+    pub lag: Option<[f64; 4]>,
     /// Net rotor angular momentum in the body frame.
     rotor_momentum: Vec3,
 }
@@ -111,7 +128,30 @@ impl Plant {
     pub fn new(model: AerialManipulator, params: PlantParams, x0: AerialManipulatorState) -> Self {
         let data = Box::new(AerialManipulatorData::new(&model));
         let rotor_momentum = params.rotors.iter().map(Rotor::momentum).sum();
-        Plant { model, data, params, x: x0, rotor_momentum }
+        Plant { model, data, params, x: x0, lag: None, rotor_momentum }
+    }
+
+    /// Whether any channel has an actuator lag.
+    pub fn has_lag(&self) -> bool {
+        self.params.lag.iter().any(|&t| t > 0.0)
+    }
+
+    /// The inputs as they act on the plant now: clamped, and for the lagged channels the
+    /// lag's state (before the first step: the clamped input, where the lag will start).
+    pub fn applied(&self, u: &Inputs) -> (Inputs, Clamped) {
+        let (mut a, c) = self.clamp(u);
+        if let Some(y) = self.lag {
+            let t = &self.params.lag;
+            if t[0] > 0.0 {
+                a.thrust = y[0];
+            }
+            for k in 0..3 {
+                if t[1 + k] > 0.0 {
+                    a.torque[k] = y[1 + k];
+                }
+            }
+        }
+        (a, c)
     }
 
     /// The inputs clamped to the limits, and which were clamped.
@@ -161,20 +201,41 @@ impl Plant {
     }
 
     /// Advances by `h` with the inputs held (clamped first). Returns which were clamped.
+    ///
+    /// With an actuator lag, the lagged channels act on the base as the lag's exact
+    /// trajectory under the held (clamped) input, `y(τ) = u + (y₀ − u) e^(−τ/T)`, evaluated at
+    /// every RK4 stage's time: the lag is part of the continuous dynamics, not a mean over the
+    /// step, and its state at the end of the step is exact.
     pub fn step(&mut self, u: &Inputs, h: f64) -> Result<Clamped, String> {
         let (a, clamped) = self.clamp(u);
         let n = self.substeps(h) as usize;
         let dt = h / n as f64;
+        let target = [a.thrust, a.torque[0], a.torque[1], a.torque[2]];
+        let y0 = self.lag.unwrap_or(target);
+        let tc = self.params.lag;
+        let lagged = self.has_lag();
         let (model, data, hr) = (&self.model, &mut *self.data, &self.rotor_momentum);
         let mut x = self.x;
-        for _ in 0..n {
-            x = rk4_step(&x, dt, |s| Self::accel(model, data, hr, s, &a))
-                .map_err(|_| "the mass matrix is not positive definite".to_string())?;
+        for i in 0..n {
+            let t0 = i as f64 * dt;
+            x = rk4_step_timed(&x, dt, |tau, s| {
+                if !lagged {
+                    return Self::accel(model, data, hr, s, &a);
+                }
+                let mut ai = a;
+                ai.thrust = lag_value(y0[0], target[0], tc[0], t0 + tau);
+                for k in 0..3 {
+                    ai.torque[k] = lag_value(y0[1 + k], target[1 + k], tc[1 + k], t0 + tau);
+                }
+                Self::accel(model, data, hr, s, &ai)
+            })
+            .map_err(|_| "the mass matrix is not positive definite".to_string())?;
             if !x.is_finite() {
                 return Err("the state became non-finite".into());
             }
         }
         self.x = x;
+        self.lag = Some(std::array::from_fn(|k| lag_value(y0[k], target[k], tc[k], h)));
         Ok(clamped)
     }
 

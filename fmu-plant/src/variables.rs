@@ -57,6 +57,14 @@ variables! {
         pub substeps: Vr = t.add(
             Var::integer("integrator.substeps").parameter().min(1.0).max(1e6).start_int(1).describe("Minimum RK4 substeps per communication step"),
         );
+        let lag = |n: &str, d: &str| {
+            par(n, "s", &format!("Time constant T of the first-order actuator lag T dy/dt = u - y on {d} (0: no lag); the lag starts at the clamped input of the first step"))
+                .min(0.0)
+                .max(1e6)
+                .start(0.0)
+        };
+        pub lag_thrust: Vr = t.add(lag("lag.thrust", "the thrust"));
+        pub lag_torque: Vr = t.add_vector(lag("lag.torque", "the body torque about this body axis"), &[0.0; 3]);
         pub joint_limit_warning: Vr = t.add(
             Var::boolean("jointLimit.stepWarning").parameter().start_bool(false).describe(
                 "fmi2DoStep returns fmi2Warning when a joint leaves its URDF limits (masters that stop on any non-OK status then stop); \
@@ -73,8 +81,8 @@ variables! {
         pub ee_r: Vr = t.add_matrix(out("ee.R", "1", "End-effector rotation ee -> world"), &I3);
         pub energy: Vr = t.add(out("energy", "J", "Kinetic + potential energy (rotor spin excluded)"));
         let c = commands.clone();
-        pub applied_thrust: Vr = t.add(out("applied.thrust", "N", "Thrust after clamping").depends_on(&[c.thrust]));
-        pub applied_torque: Vr = t.add_vector_with(out("applied.torque", "N.m", "Body torque after clamping"), 3, |k, v| {
+        pub applied_thrust: Vr = t.add(out("applied.thrust", "N", "Thrust acting on the base: clamped, then lagged (lag.thrust)").depends_on(&[c.thrust]));
+        pub applied_torque: Vr = t.add_vector_with(out("applied.torque", "N.m", "Body torque acting on the base: clamped, then lagged (lag.torque)"), 3, |k, v| {
             v.depends_on(&[c.torque + k as Vr])
         });
         pub applied_tau: Vr =

@@ -22,6 +22,7 @@ pub struct FmuSpec {
 pub const FMUS: &[FmuSpec] = &[
     FmuSpec { package: "fmu-plant", model_identifier: "AerialManipulatorPlant", resources: Some("resources") },
     FmuSpec { package: "fmu-controller", model_identifier: "AerialManipulatorController", resources: Some("resources") },
+    FmuSpec { package: "fmu-wrench", model_identifier: "WrenchSource", resources: None },
     FmuSpec { package: "lag-fmu", model_identifier: "FirstOrderLag", resources: None },
 ];
 

@@ -4,23 +4,25 @@ import ast
 import dataclasses
 import json
 import math
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
+from lxml import etree
 
 import amfmu
-from amfmu import cli, cosim, interface, metrics, scenario
+from amfmu import cli, cosim, interface, metrics, scenario, ssp
 from amfmu.fmu import Fmu, HarnessError
 from conftest import build_fmu
 
 
 @pytest.fixture(scope="module")
 def fmu_dir():
-    build_fmu("AerialManipulatorPlant")
-    build_fmu("AerialManipulatorController")
+    for model in interface.COMPONENTS.values():
+        build_fmu(model)
     return cosim.FMU_DIR
 
 
@@ -117,11 +119,12 @@ def test_cli_lists_the_scenarios(capsys):
         assert n in out
 
 
-@pytest.mark.parametrize("plant_lag_factor", [1.0, 1.3, 0.7])
-def test_robustified_controller_meets_its_target_also_with_a_mismatched_lag(fmu_dir, tmp_path, plant_lag_factor):
+@pytest.mark.parametrize("plant_lag_factor,where", [(1.0, "plant"), (1.3, "plant"), (0.7, "plant"), (1.0, "harness")])
+def test_robustified_controller_meets_its_target_also_with_a_mismatched_lag(fmu_dir, tmp_path, plant_lag_factor, where):
     sc = scenario.load("disturbed-robust")
     sc.lag.time_constant *= plant_lag_factor  # the controller keeps its model of the lag
-    s = cli.run_one(sc, tmp_path, fmu_dir, make_plots=False)
+    s = cli.run_one(sc, tmp_path, fmu_dir, make_plots=False, lag=where)
+    assert s["actuator_lag"] == where
     assert not s["diverged"], s["divergence"]
     assert s["ee_position_error_rms_m"] <= 5e-3
     assert all(c["passed"] for c in s["checks"]), s["checks"]
@@ -198,11 +201,29 @@ def test_unknown_master_is_a_clear_error(fmu_dir):
 
 
 def test_the_masters_table(fmu_dir, tmp_path, capsys):
-    assert cli.main(["--fmu-dir", str(fmu_dir), "masters", "nominal", "--no-engines", "--out", str(tmp_path)]) == 0
+    assert cli.main(["--fmu-dir", str(fmu_dir), "masters", "nominal", "--no-engines", "--out", str(tmp_path),
+                     "--ssp-dir", str(tmp_path / "ssp")]) == 0
     rows = json.loads((tmp_path / "masters.json").read_text())
     assert [r["master"] for r in rows] == ["feedthrough", "gs", "gs, sampling.predict = false", "jacobi"]
     assert all(r["ee_position_error_max_m"] <= NOMINAL_EE_MAX_M for r in rows), rows
-    assert "| nominal | jacobi |" in capsys.readouterr().out
+    assert all(not r["diverged"] and r["divergence_time_s"] is None and r["ee_position_peak_ee_wrench_m"] > 0 for r in rows)
+    out = capsys.readouterr().out
+    assert "| nominal | jacobi |" in out
+    # the table again from masters.json, without running
+    assert cli.main(["masters", "--table", "--out", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.strip() == cli.masters_table(rows)
+
+
+def test_the_masters_table_marks_divergence_and_the_harness_lag(fmu_dir, tmp_path):
+    assert cli.main(["--fmu-dir", str(fmu_dir), "masters", "disturbed", "--no-engines", "--out", str(tmp_path),
+                     "--ssp-dir", str(tmp_path / "ssp")]) == 0  # disturbed is report-only
+    rows = json.loads((tmp_path / "masters.json").read_text())
+    assert [r["master"] for r in rows] == ["feedthrough", "gs", "gs, sampling.predict = false", "jacobi",
+                                           "feedthrough, lag in the harness", "gs, lag in the harness",
+                                           "jacobi, lag in the harness"]
+    assert [r["actuator_lag"] for r in rows] == ["plant"] * 4 + ["harness"] * 3
+    assert all(r["diverged"] and 0.5 < r["divergence_time_s"] < 20.0 for r in rows), rows
+    assert "| disturbed | jacobi | — | — | — | — | at " in cli.masters_table(rows)
 
 
 # -- windows, interface, FMPy ---------------------------------------------------------------
@@ -247,16 +268,124 @@ def test_interface_arrays_are_named_by_their_base():
 
 
 def test_the_connection_comes_from_the_model_descriptions(fmu_dir):
-    plant = interface.model_variables(fmu_dir / f"{interface.PLANT}.fmu")
-    ctl = interface.model_variables(fmu_dir / f"{interface.CONTROLLER}.fmu")
-    conns = interface.connections(plant, ctl)
+    md = {c: interface.model_variables(fmu_dir / f"{m}.fmu") for c, m in interface.COMPONENTS.items()}
+    plant, ctl, wrench = md["plant"], md["controller"], md["wrench"]
+    conns = interface.connections(md)
     state, commands = interface.connected(conns, "plant"), interface.connected(conns, "controller")
     assert state == [n for n, v in ctl.items() if v.causality == "input"]  # every controller input is fed
     assert commands[0] == "thrust" and all(plant[n].causality == "input" for n in commands)
+    # the wrench source feeds every other plant input, by name
+    wrenches = interface.connected(conns, "wrench")
+    assert wrenches == [n for n, v in wrench.items() if v.causality == "output" and v.type == "Real"]
+    assert set(wrenches) == {n for n, v in plant.items() if v.causality == "input"} - set(commands)
+    assert {(a, b) for a, b, _ in conns} == {("plant", "controller"), ("controller", "plant"), ("wrench", "plant")}
+    # an input fed twice is refused
+    with pytest.raises(ValueError, match="fed by both"):
+        interface.connections({"plant": plant, "a": wrench, "b": wrench})
     # every column of the time series has a source the run reads
     for c in cosim.COLUMNS:
         src, name = cosim.source(c)
-        assert src not in ("plant", "controller") or name in (plant if src == "plant" else ctl), c
+        if src.endswith(cosim.INPUT):
+            assert md[src[:-len(cosim.INPUT)]][name].causality == "input", c
+        elif src in md:
+            assert md[src][name].causality == "output", c
+        else:
+            assert src in ("t", "x_ed", "ee_err"), c
+
+
+def _lag(u, time_constant, dt):
+    """The harness's FirstOrderLag over a command series, offline: the plant's input of each row."""
+    lag = cosim.FirstOrderLag(time_constant, dt)
+    return np.array([lag(np.array([x]))[0] for x in u])
+
+
+@pytest.mark.parametrize("master", cosim.MASTERS)
+def test_the_lag_acts_in_the_plant_or_in_the_harness(fmu_dir, master):
+    sc = scenario.load("disturbed-robust")
+    T, h = sc.lag.time_constant, sc.dt
+    a = math.exp(-h / T)
+    runs = {where: cosim.run(sc, fmu_dir=fmu_dir, master=master, lag=where, t_end=1.0) for where in scenario.LAG_WHERE}
+    for where, res in runs.items():
+        assert not res.diverged and res.lag_where == where, res.reason
+        for ch in sc.lag.channels:  # thrust, torque[1..3]: the columns thrust_cmd, torque_cmd[k], ...
+            base, sep, rest = ch.partition("[")
+            u, applied = res.col(f"{base}_cmd{sep}{rest}"), res.col(f"{base}_applied{sep}{rest}")
+            if where == "harness":
+                # the old harness's scheme: the plant gets the mean of the lag over each step
+                assert np.array_equal(applied, _lag(u, T, h)), ch
+            else:
+                # the plant's own lag, exact under the held input, started at the first command:
+                # y(t_k) in row k as the feedthrough master reads it (after setting the inputs),
+                # y(t_k + h) as the conforming masters do (after the step)
+                y = np.empty(len(u) + 1)
+                y[0] = u[0]
+                for k in range(len(u)):
+                    y[k + 1] = u[k] + (y[k] - u[k]) * a
+                expected = y[:-1] if master == "feedthrough" else y[1:]
+                assert np.allclose(applied, expected, rtol=1e-12, atol=1e-9), (ch, np.max(np.abs(applied - expected)))
+            assert np.max(np.abs(applied - u)) > 1e-3, ch  # it lags
+    # the same physics either way: the in-plant lag is exact, the harness's a step mean
+    ee = {w: np.linalg.norm(r.data[:, [cosim.COL[f"ee_err[{k}]"] for k in (1, 2, 3)]], axis=1) for w, r in runs.items()}
+    assert np.max(np.abs(ee["plant"] - ee["harness"])) < 1e-5
+
+
+def test_the_lag_override_needs_a_lag(fmu_dir, tmp_path, capsys):
+    with pytest.raises(HarnessError, match="'nominal' has no \\[lag\\]"):
+        cosim.run(scenario.load("nominal"), fmu_dir=fmu_dir, lag="harness", t_end=0.01)
+    assert cli.main(["--fmu-dir", str(fmu_dir), "run", "nominal", "--lag", "harness", "--t-end", "0.01", "--no-plots",
+                     "--out", str(tmp_path), "--ssp-dir", str(tmp_path / "ssp")]) in (0, 1)
+    assert "nominal has no [lag]: --lag harness does not apply" in capsys.readouterr().out
+    # a harness lag on an SSP that lags in the plant already would act twice
+    path = ssp.write_scenario(scenario.load("disturbed"), tmp_path / "d.ssp", fmu_dir)
+    with pytest.raises(HarnessError, match="the plant lags already"):
+        cosim.run(scenario.load("disturbed"), lag="harness", ssp_path=path, t_end=0.01)
+
+
+def _edit_ssd(src, dst, edit):
+    doc = ssp.read_ssd(src)
+    edit(doc.getroot())
+    with zipfile.ZipFile(src) as zi, zipfile.ZipFile(dst, "w") as zo:
+        for name in zi.namelist():
+            data = etree.tostring(doc, xml_declaration=True, encoding="UTF-8") if name == "SystemStructure.ssd" else zi.read(name)
+            zo.writestr(name, data)
+    return dst
+
+
+def test_the_harness_runs_what_the_ssd_says(fmu_dir, tmp_path):
+    sc = scenario.load("disturbances")
+    path = ssp.write_scenario(sc, tmp_path / "d.ssp", fmu_dir)
+
+    def edit(root):
+        # no connection for the end-effector force; the push on the base at half its force, from 0.5 s
+        for c in list(root.iterfind(".//ssd:Connection", ssp.NS)):
+            if c.get("endConnector").startswith("ee.force"):
+                c.getparent().remove(c)
+        for p in root.iterfind(".//ssv:Parameter", ssp.NS):
+            if p.get("name") == "window1.force[2]":
+                p[0].set("value", "25.0")
+            if p.get("name") == "window1.start":
+                p[0].set("value", "0.5")
+            if p.get("name") == "window2.start":  # the end-effector window from 0.6 s
+                p[0].set("value", "0.6")
+
+    edited = _edit_ssd(path, tmp_path / "e.ssp", edit)
+    assert ssp.validate(edited) == []
+    res = cosim.run(sc, ssp_path=edited, t_end=1.0)
+    assert not res.diverged, res.reason
+    t = res.col("t")
+    assert np.array_equal(res.col("base_force[2]"), np.where(t >= 0.5 - 1e-9, 25.0, 0.0))
+    # the unconnected inputs hold their start values (0): the window is on, its force goes nowhere
+    assert not np.any(res.col("ee_force[1]"))
+
+
+def test_more_windows_than_the_wrench_source_has_is_a_clear_error(fmu_dir):
+    sc = scenario.load("disturbances")
+    sc.wrenches = [scenario.Wrench("base", 0.1 * k, 0.1 * k + 0.05, [1.0, 0, 0], [0, 0, 0]) for k in range(9)]
+    with pytest.raises(HarnessError, match=r"9 \[\[wrench\]\] entries, but WrenchSource.fmu has 8 windows"):
+        cosim.run(sc, fmu_dir=fmu_dir)
+    sc.wrenches = sc.wrenches[:8]  # eight are fine
+    res = cosim.run(sc, fmu_dir=fmu_dir, t_end=1.0)
+    assert not res.diverged and np.max(res.col("base_force[1]")) == 1.0
 
 
 def test_fmu_messages_are_per_instance_and_leave_fmpys_own_logger_alone(fmu_dir, capsys):

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The main job: set up, build both FMUs into target/fmu/, run the paper's scenarios
+# The main job: set up, build the FMUs into target/fmu/, write every scenario as an SSP 1.0
+# system (target/ssp/<scenario>.ssp, validated), run the paper's scenarios from those files
 # (results/<scenario>/: timeseries.csv, summary.json, Figs 3-6) and print one table; then the
-# scenarios under every kind of master (results/masters.json).
+# scenarios under every kind of master and in libcosim, ecos, FMPy-SSP (results/masters.json).
 # Exits non-zero when a check of `nominal` or `disturbances` fails.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -9,8 +10,10 @@ cd "$ROOT"
 source tools/setup.sh
 cargo run --release -q -p fmu-packager
 status=0
+# every scenario as a standard SSP system that any engine runs
+amfmu ssp all || status=$?
 amfmu run all "$@" || status=$?
-# the same FMUs in every kind of master (and in libcosim, ecos, FMPy-SSP): results/masters.json
+# the same SSP files in every kind of master and in libcosim, ecos, FMPy-SSP: results/masters.json
 echo
 echo "== every master =="
 amfmu masters || status=$?

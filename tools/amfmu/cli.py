@@ -1,15 +1,16 @@
-"""Command line (`amfmu` or `python -m amfmu`): `run [all | SCENARIO ...]`, `masters`, `list`, `bench`."""
+"""Command line (`amfmu` or `python -m amfmu`): `run [all | SCENARIO ...]`, `ssp`, `masters`, `list`, `bench`."""
 import argparse
 import json
+import os
 import sys
-import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-from . import cosim, metrics, plots, scenario
+from . import cosim, metrics, plots, scenario, ssp
 from .fmu import HarnessError
-from .interface import ROOT
+from .interface import ROOT, SSP_DIR
 
 
 def _progress(label):
@@ -29,13 +30,25 @@ def _progress(label):
     return update, bar.close
 
 
-def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None, master="feedthrough", strict=False):
+def _shown(path):
+    """A path as the outputs name it: relative to the checkout when inside it."""
+    if path is None:
+        return None
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p)
+
+
+def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None, master="feedthrough", strict=False, ssp_path=None, lag=None):
+    """Runs scenario `sc` (its SSP `ssp_path`, or one written to a temporary folder) and writes
+    out_root/<name>/: timeseries.csv, summary.json (with the checks), the figures."""
     update, close = _progress(sc.name)
     try:
-        res = cosim.run(sc, fmu_dir=fmu_dir, progress=update, t_end=t_end, master=master, strict=strict)
+        res = cosim.run(sc, fmu_dir=fmu_dir, progress=update, t_end=t_end, master=master, strict=strict, lag=lag,
+                        ssp_path=ssp_path)
     finally:
         close()
     s = metrics.summary(res)
+    s["ssp"] = _shown(res.ssp)
     s["checks"] = [{"name": n, "limit": lim, "value": v, "passed": ok} for (n, lim, v, ok) in metrics.checks(s, sc.checks)]
     s["report_only"] = sc.report_only
     out = out_root / sc.name
@@ -123,18 +136,33 @@ def _overrides(items, what):
     return out
 
 
+def _system(sc, args, overridden):
+    """The SSP a command runs for scenario `sc`: ssp-dir/<name>.ssp (written or reused) when the
+    scenario is as its file says; None (a temporary one) when the command line changed it."""
+    if overridden:
+        return None
+    path, written = ssp.scenario_ssp(sc, args.fmu_dir, args.ssp_dir)
+    print(f"  system {_shown(path)} ({'written' if written else 'up to date'})", flush=True)
+    return path
+
+
 def cmd_run(args):
     names = scenario.available() if (not args.scenarios or args.scenarios == ["all"]) else args.scenarios
     scs = [scenario.load(n) for n in names]
-    for sc in scs:
-        sc.controller.update(_overrides(args.controller, "controller"))
-        sc.plant.update(_overrides(args.plant, "plant"))
+    ctl_over, plant_over = _overrides(args.controller, "controller"), _overrides(args.plant, "plant")
     out_root = Path(args.out)
     summaries = []
     for sc in scs:
-        print(f"running {sc.name} ({args.master}): {sc.description}", flush=True)
+        lag = args.lag if sc.lag is not None else None
+        if args.lag and sc.lag is None:
+            print(f"  {sc.name} has no [lag]: --lag {args.lag} does not apply", flush=True)
+        sc.controller.update(ctl_over)
+        sc.plant.update(plant_over)
+        overridden = bool(ctl_over or plant_over) or (lag is not None and lag != sc.lag.where)
+        where = f", lag in the {lag or sc.lag.where}" if sc.lag else ""
+        print(f"running {sc.name} ({args.master}{where}): {sc.description}", flush=True)
         s = run_one(sc, out_root, args.fmu_dir, make_plots=not args.no_plots, t_end=args.t_end, master=args.master,
-                    strict=args.strict)
+                    strict=args.strict, ssp_path=_system(sc, args, overridden), lag=lag)
         if s["diverged"]:
             print(f"  {sc.name} stopped: diverged ({s['divergence']})", flush=True)
         for c in s["checks"]:
@@ -148,59 +176,131 @@ def cmd_run(args):
     return 1 if failed else 0
 
 
+def cmd_ssp(args):
+    """Writes (or keeps, when up to date) each scenario's SSP in --out and validates it."""
+    names = scenario.available() if (not args.scenarios or args.scenarios == ["all"]) else args.scenarios
+    status = 0
+    for name in names:
+        sc = scenario.load(name)
+        path, written = ssp.scenario_ssp(sc, args.fmu_dir, args.out)
+        errors = ssp.validate(path)
+        note = "" if sc.lag is None or sc.lag.where == "plant" else " (the [lag] is the harness's: not in the SSP)"
+        print(f"{_shown(path)}: {'written' if written else 'up to date'}, "
+              f"{'valid SSP 1.0' if not errors else 'INVALID'}{note}", flush=True)
+        for e in errors:
+            print(f"  {e}", flush=True)
+        status = status or (1 if errors else 0)
+    return status
+
+
 # the harness's masters, each with the controller setting it needs (README)
 MASTER_RUNS = [("feedthrough", {}), ("gs", {}), ("gs", {"sampling.predict": False}), ("jacobi", {})]
-MASTER_SCENARIOS = ["nominal", "disturbances", "disturbed-robust"]
+ENGINE_LABELS = {"libcosim": "libcosim (SSP)", "ecos": "ecos (SSP)", "fmpy": "FMPy simulate_ssp (SSP)"}
+METRIC_KEYS = ["ee_position_error_max_m", "ee_position_error_rms_m", "ee_position_peak_heli_push_m",
+               "ee_position_peak_ee_wrench_m"]
+
+
+def _row(name, label, engine, lag, m, error=None):
+    row = {"scenario": name, "master": label, "engine": engine, "actuator_lag": lag, "diverged": m.get("diverged"),
+           "divergence_time_s": m.get("divergence_time_s"), "divergence": m.get("divergence")}
+    row.update({k: m.get(k) for k in METRIC_KEYS})
+    if error:
+        row["error"] = error
+    return row
+
+
+def _harness_row(sc, res, label):
+    s = metrics.summary(res)
+    s["divergence_time_s"] = float(res.col("t")[-1]) if s["diverged"] else None
+    return _row(sc.name, label, "amfmu", res.lag_where, s)
+
+
+def _state(r) -> str:
+    if r["diverged"] is None:
+        return f"not run: {r.get('error')}"
+    if r["diverged"]:
+        t = r.get("divergence_time_s")
+        return "diverged" + (f" at {t:.3f} s" if t is not None else "") + (f" ({r['error']})" if r.get("error") else "")
+    return f"EE max {fmt(r['ee_position_error_max_m'])} m, RMS {fmt(r['ee_position_error_rms_m'])} m"
+
+
+def masters_table(rows) -> str:
+    """The markdown table of `amfmu masters` (results/masters.json)."""
+    lines = ["| scenario | master / engine | EE max | EE RMS | EE peak, push | EE peak, EE wrench | diverges |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r.get("diverged") is None:
+            cells = ["—"] * 4 + [f"({r.get('error') or 'not run'})"]
+        elif r["diverged"]:
+            t = r.get("divergence_time_s")
+            cells = ["—"] * 4 + [f"at {t:.2f} s" if t is not None else "yes"]
+        else:
+            cells = [_mm(r.get(k)) for k in METRIC_KEYS] + ["—"]
+        lines.append(f"| {r['scenario']} | {r['master']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def cmd_masters(args):
-    """Every scenario through every master of the harness (and, for nominal, the SSP system
-    through libcosim, ecos and FMPy's simulate_ssp): EE error max and RMS, a markdown table."""
-    from . import engines, ssp
+    """Every scenario's SSP through every master of the harness (and, for a scenario with a
+    [lag], with the harness's lag instead), and in libcosim, ecos and FMPy's simulate_ssp: the
+    harness's end-effector metrics over the scenario's windows, a markdown table."""
+    from . import engines
 
-    names = args.scenarios or MASTER_SCENARIOS
-    rows = []
-    for name in names:
-        for master, params in MASTER_RUNS:
-            sc = scenario.load(name)
-            sc.controller.update(params)
-            s = metrics.summary(cosim.run(sc, fmu_dir=args.fmu_dir, master=master))
-            label = master + "".join(f", {k} = {str(v).lower()}" for k, v in params.items())
-            rows.append({"scenario": name, "master": label, "diverged": s["diverged"],
-                         "ee_position_error_max_m": s["ee_position_error_max_m"],
-                         "ee_position_error_rms_m": s["ee_position_error_rms_m"]})
-            print(f"  {name} / {label}: EE max {fmt(s['ee_position_error_max_m'])} m", flush=True)
-    if "nominal" in names and not args.no_engines:
-        with tempfile.TemporaryDirectory() as d:
-            path = ssp.write_ssp(Path(d) / "nominal.ssp", args.fmu_dir)
-            for engine in engines.ENGINES:
-                try:
-                    r = engines.run(engine, path, isolated=True)
-                    row = {"scenario": "nominal", "master": f"{engine} (SSP)", "diverged": not r.completed,
-                           "ee_position_error_max_m": r.ee_error_max_m if r.completed else None, "ee_position_error_rms_m": None,
-                           "error": r.error or None}
-                except engines.EngineUnavailable as e:
-                    row = {"scenario": "nominal", "master": f"{engine} (SSP)", "diverged": None, "ee_position_error_max_m": None,
-                           "ee_position_error_rms_m": None, "error": f"unavailable: {e}"}
-                rows.append(row)
-                ee_max = fmt(row["ee_position_error_max_m"])
-                print(f"  nominal / {row['master']}: EE max {ee_max} m {row.get('error') or ''}", flush=True)
     out = Path(args.out)
+    if args.table:
+        print(masters_table(json.loads((out / "masters.json").read_text())))
+        return 0
+    names = args.scenarios or scenario.available()
+    scs = [scenario.load(n) for n in names]
+    paths = {sc.name: _system(sc, args, False) for sc in scs}
+    # the engines in child processes, side by side with the harness's runs here
+    jobs = [] if args.no_engines else [(sc, e) for sc in scs for e in engines.ENGINES]
+    pool = ThreadPoolExecutor(max_workers=max(1, (os.cpu_count() or 2) - 1))
+    futures = [pool.submit(engines.run_many, [(e, paths[sc.name])], 1) for sc, e in jobs]  # one child each
+    rows = []
+    try:
+        for sc in scs:
+            runs = [(m, p, None) for m, p in MASTER_RUNS]
+            if sc.lag is not None:
+                other = "harness" if sc.lag.where == "plant" else "plant"
+                runs += [(m, {}, other) for m in cosim.MASTERS]
+            for master, params, lag in runs:
+                s2 = scenario.load(sc.path)
+                s2.controller.update(params)
+                res = cosim.run(s2, fmu_dir=args.fmu_dir, master=master, lag=lag,
+                                ssp_path=None if (params or lag) else paths[sc.name])
+                label = master + "".join(f", {k} = {str(v).lower()}" for k, v in params.items())
+                if lag is not None:
+                    label += f", lag in the {lag}"
+                rows.append(_harness_row(s2, res, label))
+                print(f"  {sc.name} / {label}: {_state(rows[-1])}", flush=True)
+            for (sc_j, engine), fut in zip(jobs, futures, strict=True):
+                if sc_j is not sc:
+                    continue
+                (r,) = fut.result()
+                label = ENGINE_LABELS[engine]
+                if isinstance(r, engines.EngineUnavailable):
+                    rows.append(_row(sc.name, label, engine, None, {}, f"unavailable: {r}"))
+                else:
+                    # the SSP as written: the plant's lag, or none when the scenario's lag is the harness's
+                    lag = "plant" if sc.lag is not None and sc.lag.where == "plant" else None
+                    rows.append(_row(sc.name, label, engine, lag, r.metrics(sc.metrics), r.error or None))
+                print(f"  {sc.name} / {label}: {_state(rows[-1])}", flush=True)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
     out.mkdir(parents=True, exist_ok=True)
     (out / "masters.json").write_text(json.dumps(rows, indent=2))
-    lines = ["| scenario | master | EE max [2, 20] s (outside the windows) | EE RMS |", "|---|---|---|---|"]
-    for r in rows:
-        state = "diverged" if r["diverged"] else _mm(r["ee_position_error_max_m"])
-        lines.append(f"| {r['scenario']} | {r['master']} | {state} | {_mm(r['ee_position_error_rms_m'])} |")
-    print("\n".join(lines))
-    print(f"\n(also in {out / 'masters.json'})")
-    bad = [r for r in rows if r["diverged"]]
+    print(masters_table(rows))
+    print(f"\n(also in {out / 'masters.json'}; the EE metrics over each scenario's [metrics] windows)")
+    # a failure: a scenario that is not report-only diverging somewhere, or an engine missing
+    report_only = {sc.name for sc in scs if sc.report_only}
+    bad = [r for r in rows if r["scenario"] not in report_only and (r["diverged"] or r["diverged"] is None)]
     return 1 if bad else 0
 
 
 def cmd_bench(args):
     sc = scenario.load("nominal")
-    res = cosim.run(sc, fmu_dir=args.fmu_dir, master=args.master)
+    res = cosim.run(sc, fmu_dir=args.fmu_dir, master=args.master, ssp_path=_system(sc, args, False))
     sim = res.col("t")[-1]
     print(f"nominal {sim:.1f} s ({args.master}): wall {res.wall_time:.3f} s, real-time factor {sim / res.wall_time:.1f}x, "
           f"inside the FMUs {res.time_in_fmus:.3f} s ({100 * res.time_in_fmus / res.wall_time:.0f} %), "
@@ -210,11 +310,13 @@ def cmd_bench(args):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="amfmu", description=__doc__.splitlines()[0])
-    ap.add_argument("--fmu-dir", default=str(cosim.FMU_DIR), help="folder with the two .fmu files (default target/fmu)")
+    ap.add_argument("--fmu-dir", default=str(cosim.FMU_DIR), help="folder with the .fmu files (default target/fmu)")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="run scenarios (default: all) and write results/<scenario>/")
+    r = sub.add_parser("run", help="run scenarios (default: all) from their SSP files and write results/<scenario>/")
     r.add_argument("scenarios", nargs="*", help="scenario names or .toml paths, or 'all'")
     r.add_argument("--out", default=str(ROOT / "results"))
+    r.add_argument("--ssp-dir", default=str(SSP_DIR), help="where the scenarios' SSP files are written or reused "
+                   "(default target/ssp); a run the command line changes uses a temporary one")
     r.add_argument("--t-end", type=float, default=None, help="override the horizon, s")
     r.add_argument("--no-plots", action="store_true")
     r.add_argument("--master", choices=cosim.MASTERS, default="feedthrough",
@@ -222,24 +324,36 @@ def main(argv=None):
     r.add_argument("--controller", action="append", metavar="NAME=VALUE",
                    help="set a controller parameter (repeatable), e.g. sampling.predict=false")
     r.add_argument("--plant", action="append", metavar="NAME=VALUE", help="set a plant parameter (repeatable)")
+    r.add_argument("--lag", choices=scenario.LAG_WHERE, default=None,
+                   help="who applies a scenario's [lag]: the plant's lag.* parameters (in the SSP, what every engine runs) or "
+                        "the harness's FirstOrderLag between controller and plant (not in the SSP: engines cannot reproduce "
+                        "it); default: the scenario's [lag] where")
     r.add_argument("--strict", action="store_true", help="stop on any status other than fmi2OK (as PyFMI's master does)")
-    m = sub.add_parser("masters", help="scenarios x masters (and nominal in libcosim, ecos, FMPy-SSP): EE errors as a table")
-    m.add_argument("scenarios", nargs="*", help=f"default: {' '.join(MASTER_SCENARIOS)}")
+    w = sub.add_parser("ssp", help="write each scenario's SSP 1.0 file (default: all) and validate it")
+    w.add_argument("scenarios", nargs="*", help="scenario names or .toml paths, or 'all'")
+    w.add_argument("--out", default=str(SSP_DIR), help="default target/ssp")
+    m = sub.add_parser("masters", help="scenarios x masters and engines (libcosim, ecos, FMPy-SSP): EE errors as a table")
+    m.add_argument("scenarios", nargs="*", help="default: all")
     m.add_argument("--out", default=str(ROOT / "results"))
+    m.add_argument("--ssp-dir", default=str(SSP_DIR))
     m.add_argument("--no-engines", action="store_true", help="only the harness's masters")
+    m.add_argument("--table", action="store_true", help="only print the table of --out/masters.json (no runs)")
     sub.add_parser("list", help="list the scenarios")
     b = sub.add_parser("bench", help="wall time of the 20 s nominal scenario and the share inside the FMUs")
     b.add_argument("--master", choices=cosim.MASTERS, default="feedthrough")
+    b.add_argument("--ssp-dir", default=str(SSP_DIR))
     args = ap.parse_args(argv)
     try:
         if args.cmd == "list":
             for n in scenario.available():
-                print(f"{n:14s} {scenario.load(n).description}")
+                print(f"{n:18s} {scenario.load(n).description}")
             return 0
         if args.cmd == "bench":
             return cmd_bench(args)
         if args.cmd == "masters":
             return cmd_masters(args)
+        if args.cmd == "ssp":
+            return cmd_ssp(args)
         return cmd_run(args)
     except HarnessError as e:
         print(f"error: {e}", file=sys.stderr)

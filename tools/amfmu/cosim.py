@@ -1,27 +1,40 @@
-"""The co-simulation master: the controller and the plant connected by variable name, the
-calls ordered as one of three kinds of master does it (MASTERS), external wrenches and the
-actuator lag injected between them.
+"""The co-simulation master: runs a scenario's SSP system (ssp.py) with FMPy, the calls
+ordered as one of three kinds of master does it (MASTERS), and logs the time series.
 
-The connection comes from the two modelDescriptions (interface.connections): the plant's
-outputs that are controller inputs (the state) and the controller's outputs that are plant
-inputs (the commands); the plant's other Real inputs are the external wrenches. The time
-series logs what SOURCES says for each of its COLUMNS."""
+Everything comes from the SSD (ssp.read_system): the components and their FMUs (from the
+archive's resources/), their parameter bindings, the connections and the experiment (stop
+time, step). The master is generic over components and connections; what it needs to know
+about a component it reads from the modelDescription: a component is *feedthrough* when one of
+its connected outputs depends on one of its connected inputs (ModelStructure; the controller),
+else its connected outputs are its state at the communication point (the plant, the wrench
+source). The harness adds only what the scenario says the SSP does not hold: the actuator lag
+when `[lag] where = "harness"` (FirstOrderLag on the plant's lagged inputs), and the
+reference x_ed (reference.py) against which the end-effector error is taken.
+
+The time series logs what SOURCES says for each of its COLUMNS: outputs of a component as the
+master transfers them at t (its outputs that depend on its inputs, such as the plant's
+applied.*, under the inputs of the step from t), inputs of a component as set for the step
+from t, the time, x_ed and the error."""
 
 import math
+import shutil
+import tempfile
 import time
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import interface, reference
+from . import interface, reference, ssp
 from .fmu import Fmu, HarnessError
-from .scenario import Scenario
+from .scenario import Scenario, with_lag
 
 ROOT = interface.ROOT
 FMU_DIR = interface.FMU_DIR
 PLANT = interface.PLANT
 CONTROLLER = interface.CONTROLLER
+EE_DIVERGED_M = 2.0  # an end-effector error above this (m) stops the run as diverged
 
 
 def vec(name, n):
@@ -35,12 +48,17 @@ COLUMNS = (["t"] + vec("ee", 3) + vec("ee_ref", 3) + vec("ee_err", 3) + ["ee_ang
            + ["j3_cond"] + vec("q", 7) + vec("base_force", 3) + vec("ee_force", 3))
 COL = {c: i for i, c in enumerate(COLUMNS)}
 
+INPUT = ".input"  # source "<component>.input": that component's inputs as set for the step from t
 # what each column (or vector of columns, `name[k]`) holds: (source, variable), element k of a
-# vector column being element k of the variable. Sources: a variable of the plant or of the
-# controller; the commands as the controller sent them ("cmd") and as the plant got them after
-# the lag ("applied"); the wrench inputs of the plant ("wrench"); the time ("t"); the
-# harness's own reference x_ed ("x_ed", reference.py) and the plant's ee.position against it
-# ("ee_err").
+# vector column being element k of the variable. Sources: an output of an SSD component ("plant",
+# "controller": as the master transfers it at t; an output of a non-feedthrough component that
+# depends on its inputs, such as the plant's applied.*, under the inputs of the step from t:
+# read at once by the feedthrough master, after the step by the conforming ones, which may not
+# read after a set; so a lagged applied.* is the lag at t under feedthrough, at t + h under gs
+# and jacobi, and for the last row those masters step the plant once more, unrecorded); the
+# inputs of a component as set for the step from t ("plant.input": the wrenches the plant got);
+# the time ("t"); the harness's own reference x_ed ("x_ed", reference.py) and the plant's
+# ee.position against it ("ee_err").
 SOURCES = {
     "t": ("t", "t"),
     "ee": ("plant", "ee.position"),
@@ -51,19 +69,21 @@ SOURCES = {
     "com_ref": ("controller", "ref.com.position"),
     "com_err": ("controller", "err.com"),
     "eR": ("controller", "err.R"),
-    "thrust_cmd": ("cmd", "thrust"),
-    "torque_cmd": ("cmd", "torque"),
-    "tau_cmd": ("cmd", "tau"),
-    "thrust_applied": ("applied", "thrust"),
-    "torque_applied": ("applied", "torque"),
+    "thrust_cmd": ("controller", "thrust"),
+    "torque_cmd": ("controller", "torque"),
+    "tau_cmd": ("controller", "tau"),
+    "thrust_applied": ("plant", "applied.thrust"),
+    "torque_applied": ("plant", "applied.torque"),
     "thrust_raw": ("controller", "raw.thrust"),
     "torque_raw": ("controller", "raw.torque"),
     "tau_raw": ("controller", "raw.tau"),
     "j3_cond": ("controller", "J3.cond"),
     "q": ("plant", "q"),
-    "base_force": ("wrench", "base.force"),
-    "ee_force": ("wrench", "ee.force"),
+    "base_force": ("plant" + INPUT, "base.force"),
+    "ee_force": ("plant" + INPUT, "ee.force"),
 }
+# what else the master reads from a component with its outputs
+EXTRA_READS = {"controller": ["sampling.lawTime"]}
 
 
 def source(column: str) -> tuple[str, str]:
@@ -73,23 +93,10 @@ def source(column: str) -> tuple[str, str]:
     return src, var + sep + rest
 
 
-def _layout(parts: dict[str, list[str]]) -> tuple[np.ndarray, dict[str, slice], np.ndarray]:
-    """How one row of the time series is put together: the values of every source side by side
-    in one buffer (`parts`: source -> the names of its values, in their order), the slice of
-    each source in it, and the buffer index of every column of COLUMNS (SOURCES)."""
-    slices, o = {}, 0
-    for k, names in parts.items():
-        slices[k], o = slice(o, o + len(names)), o + len(names)
-    try:
-        gather = np.array([slices[src].start + parts[src].index(name) for src, name in map(source, COLUMNS)])
-    except ValueError as e:
-        raise HarnessError(f"a column of the time series has no source: {e}") from None
-    return np.zeros(o), slices, gather
-
-
 class FirstOrderLag:
     """T ẏ = u − y per channel, exact over each step for the held command; the plant gets
-    the mean of y over the step (what a zero-order-hold plant input can represent)."""
+    the mean of y over the step (what a zero-order-hold plant input can represent). The
+    harness's lag (`[lag] where = "harness"`), kept for comparison with the plant's own."""
 
     def __init__(self, time_constant, dt):
         self.a = math.exp(-dt / time_constant)
@@ -130,6 +137,8 @@ class Result:
     # how the controller read the master: {"predicting": bool, "order_coefficient": float}
     # (None values when the controller ended in an error state)
     controller_order: dict | None = None
+    ssp: str | None = None  # the SSP archive run (None: a temporary one)
+    lag_where: str | None = None  # who applied the scenario's [lag]: "plant", "harness" (None: no lag)
 
     def col(self, name):
         return self.data[:, COL[name]]
@@ -143,192 +152,428 @@ class Result:
 
 MASTERS = ("feedthrough", "gs", "jacobi")
 MASTER_HELP = {
-    "feedthrough": "set the controller's inputs and read its outputs at once, then step both (ModelStructure order)",
-    "gs": "FMI 2.0 §4.2.4-conforming Gauss-Seidel, controller first: step it, read it, set and step the plant, read it",
-    "jacobi": "every FMU steps, then values are exchanged (libcosim, ecos, PyFMI, FMPy-SSP)",
+    "feedthrough": "each component's outputs read after the inputs they depend on are set (ModelStructure: plant and "
+                   "wrench source, then the controller), then every FMU steps",
+    "gs": "FMI 2.0 §4.2.4-conforming Gauss-Seidel: the controller steps and is read first, then the others get its "
+          "outputs, step and are read",
+    "jacobi": "every FMU steps, then all connections are exchanged (libcosim, ecos, PyFMI, FMPy-SSP)",
 }
 
 
-def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False) -> Result:
-    """One co-simulation of `scenario`. `master` orders the calls (MASTERS); the initial
-    exchange is done in initialization mode, as masters do. `strict`: any non-OK status
-    stops the run (PyFMI's behaviour)."""
+class _Component:
+    """One SSD component in the master: its FMU, what is read from it and set into it, and
+    where its inputs come from."""
+
+    def __init__(self, name: str, fmu: Fmu):
+        self.name, self.fmu = name, fmu
+        self.feedthrough = False
+        self.out_names: list[str] = []  # connected outputs, then the logged and extra reads
+        self.dep_names: list[str] = []  # logged outputs that depend on the inputs (non-feedthrough only)
+        self.in_names: list[str] = []  # connected inputs
+        self.out = self.dep = self.inp = None
+        self.sources = []  # (source _Component, input indices, its output indices)
+        self.linear = None  # (factor, offset) per input, when a connection into it transforms
+        self.lag = None  # (FirstOrderLag, input indices): the harness's lag
+        self.in_buf = np.zeros(0)
+        self.deps: dict[str, set | None] = {}  # output -> the inputs it depends on (None: all)
+
+    def inputs(self) -> np.ndarray:
+        """Its input values from the sources' latest outputs (in_buf); the harness's lag, if
+        any, advances one step."""
+        v = self.in_buf
+        for src, di, si in self.sources:
+            v[di] = src.out.values[si]
+        if self.linear is not None:
+            f, o = self.linear
+            v *= f
+            v += o
+        if self.lag is not None:
+            lag, idx = self.lag
+            v[idx] = lag(v[idx])
+        return v
+
+
+def _output_dependencies(fmu: Fmu) -> dict[str, set | None]:
+    """output name -> the names of the inputs it depends on (None: all, the FMI 2.0 default)."""
+    return {u.variable.name: None if u.dependencies is None else {d.name for d in u.dependencies} for u in fmu.md.outputs}
+
+
+def _topological(comps: list[_Component]) -> list[_Component]:
+    """The feedthrough components ordered so that each comes after the feedthrough components
+    that feed it; HarnessError for an algebraic loop."""
+    ft = [c for c in comps if c.feedthrough]
+    after = {c.name: {src.name for src, _, _ in c.sources if src.feedthrough} for c in ft}
+    order = []
+    while after:
+        ready = [c for c in ft if c.name in after and not (after[c.name] - {o.name for o in order})]
+        if not ready:
+            raise HarnessError(f"algebraic loop between the feedthrough components {', '.join(sorted(after))}")
+        for c in ready:
+            order.append(c)
+            del after[c.name]
+    return order
+
+
+def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False, lag=None,
+        ssp_path=None) -> Result:
+    """One co-simulation of `scenario`: its SSP system (`ssp_path`, or one written from the
+    scenario to a temporary folder with the FMUs of `fmu_dir`), run by the master `master`
+    (MASTERS); the initial exchange is done in initialization mode, as masters do. `lag`:
+    who applies the scenario's [lag] ("plant", "harness"; None: as the scenario says).
+    `strict`: any non-OK status stops the run (PyFMI's behaviour)."""
     if master not in MASTERS:
         raise HarnessError(f"unknown master '{master}' (one of {', '.join(MASTERS)})")
-    fmu_dir = Path(fmu_dir)
-    t_end = scenario.t_end if t_end is None else t_end
-    dt = scenario.dt
-    plant = Fmu(fmu_dir / f"{PLANT}.fmu", "plant", scenario.plant, initialize=False, strict=strict)
-    ctl = None
+    sc = with_lag(scenario, lag)
+    if ssp_path is not None:
+        return run_ssp(ssp_path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=True)
+    d = Path(tempfile.mkdtemp(prefix="amfmu-run-"))
     try:
-        ctl = Fmu(fmu_dir / f"{CONTROLLER}.fmu", "controller", scenario.controller, initialize=False, strict=strict)
-        conns = interface.connections(plant.vars, ctl.vars)
-        state, commands = interface.connected(conns, "plant"), interface.connected(conns, "controller")
-        if not state or not commands:
-            raise HarnessError(f"{PLANT}.fmu and {CONTROLLER}.fmu share no outputs and inputs by name")
-        # the plant's other Real inputs: the external wrenches
-        wrench_in = [n for n, v in plant.vars.items() if v.causality == "input" and v.type == "Real" and n not in commands]
-        # what is read from each FMU: the connection first, then what the time series logs
-        logged = [source(c) for c in COLUMNS]
-        s_names = state + [n for src, n in logged if src == "plant" and n not in state]
-        c_names = commands + [n for src, n in logged if src == "controller" and n not in commands]
-        c_law_time = len(c_names)
-        state_out = plant.reals(s_names)
-        ctl_in = ctl.reals(state)
-        ctl_out = ctl.reals(c_names + ["sampling.lawTime"])
-        plant_in = plant.reals(commands + wrench_in)
-        joint_flags = plant.array("jointLimit")
-        limits_out = plant.booleans(joint_flags)
-        joints = ["q" + name[len("jointLimit"):] for name in joint_flags]
-        # the actuator limits the controller saturates to (its limits.* parameters)
-        lim_names = {k: ctl.array(f"limits.{k}") for k in ("torque", "tau")}
-        lim = ctl.reals(["limits.thrustMin", "limits.thrustMax"] + lim_names["torque"] + lim_names["tau"]).get()
-        nt = len(lim_names["torque"])
-        limits = {"thrust": (float(lim[0]), float(lim[1])), "torque": [float(x) for x in lim[2:2 + nt]],
-                  "tau": [float(x) for x in lim[2 + nt:]]}
-        lag_idx = []
-        if scenario.lag:
-            for ch in scenario.lag.channels:
-                if ch not in commands:
-                    raise HarnessError(f"lag channel '{ch}' is not a command (one of {', '.join(commands)})")
-                lag_idx.append(commands.index(ch))
-        lag = FirstOrderLag(scenario.lag.time_constant, dt) if scenario.lag else None
-        # each wrench of the scenario as (force indices, moment indices) into the wrench inputs
-        w_pos = {n: i for i, n in enumerate(wrench_in)}
-        try:
-            wrenches = [(d, [w_pos[n] for n in interface.array(wrench_in, f"{d.target}.force")],
-                         [w_pos[n] for n in interface.array(wrench_in, f"{d.target}.moment")]) for d in scenario.wrenches]
-        except KeyError as e:
-            raise HarnessError(f"{PLANT}.fmu: {e.args[0]} among its wrench inputs") from None
-        n = int(round(t_end / dt))
-        data = np.full((n + 1, len(COLUMNS)), np.nan)
-        # the end-effector error is the plant's ee.position against the paper's reference
-        # (28), computed here independently of the controller (reference.py)
-        ref_params = reference.parameters(ctl.path, {k: v for k, v in scenario.controller.items() if k.startswith("reference.")})
-        x_ed = reference.x_ed(np.arange(n + 1) * dt, ref_params)
-        ns, nc = len(state), len(commands)
-        s_ee = [s_names.index(n) for n in interface.array(s_names, "ee.position")]
-        buf, sl, gather = _layout({"t": ["t"], "plant": s_names, "controller": c_names + ["sampling.lawTime"],
-                                   "x_ed": vec("x_ed", len(s_ee)), "ee_err": vec("ee_err", len(s_ee)), "cmd": commands,
-                                   "applied": commands, "wrench": wrench_in})
-        b_plant, b_ctl, b_xed, b_err = sl["plant"], sl["controller"], sl["x_ed"], sl["ee_err"]
-        b_cmd, b_app, b_w = sl["cmd"], sl["applied"], sl["wrench"]
-        first_flag: dict[str, float] = {}
-        last_flags = bytes(limits_out.values.nbytes)
-
-        def sample_joint_limits(t):
-            """The plant's jointLimit[k] at communication point t: the first time each is true
-            (looked at only when a flag changed)."""
-            nonlocal last_flags
-            try:
-                flags = limits_out.get()
-            except HarnessError:  # an instance in the error state
-                return
-            b = flags.tobytes()
-            if b != last_flags:
-                last_flags = b
-                for j in np.flatnonzero(flags):
-                    first_flag.setdefault(joints[j], _row_time(t))
-
-        def step_plant(k):
-            try:
-                plant.do_step(k * dt, dt)
-            finally:
-                sample_joint_limits((k + 1) * dt)
-
-        # initial exchange in initialization mode: plant state -> controller -> commands (each
-        # block reads into a buffer of its own, which only its next get overwrites)
-        s = state_out.get()
-        ctl_in.set(s[:ns])
-        c = ctl_out.get()
-        plant.exit_initialization()
-        ctl.exit_initialization()
-        sample_joint_limits(0.0)
-        diverged, reason = False, ""
-        law_time_offset = 0.0
-        t0 = time.perf_counter()
-        k_done = 0
-
-        def wrench(t):
-            w = np.zeros(len(wrench_in))
-            for d, fi, mi in wrenches:
-                if d.t_start <= t < d.t_stop:
-                    w[fi] += d.force
-                    w[mi] += d.moment
-            return w
-
-        try:
-            for k in range(n + 1):
-                t = k * dt
-                last = k == n
-                # the plant's state at t (s) and the controller's outputs for [t, t + h] (c)
-                if master == "feedthrough":
-                    s = state_out.get()
-                    if not np.all(np.isfinite(s)):
-                        diverged, reason = True, f"non-finite plant state at t = {t:.3f} s"
-                        break
-                    ctl_in.set(s[:ns])
-                    c = ctl_out.get()
-                elif master == "gs":
-                    # the controller's inputs hold s since the last step (or initialization)
-                    ctl.do_step(t, dt)
-                    c = ctl_out.get()
-                # jacobi: s and c were both read after the last step (or in initialization)
-                cmd = c[:nc].copy()
-                applied = cmd.copy()
-                if lag:
-                    applied[lag_idx] = lag(cmd[lag_idx])
-                w = wrench(t)
-                ee_err = s[s_ee] - x_ed[k]
-                law_time_offset = max(law_time_offset, abs(c[c_law_time] - t))
-                buf[0] = t
-                buf[b_plant] = s
-                buf[b_ctl] = c
-                buf[b_xed] = x_ed[k]
-                buf[b_err] = ee_err
-                buf[b_cmd] = cmd
-                buf[b_app] = applied
-                buf[b_w] = w
-                np.take(buf, gather, out=data[k])
-                k_done = k
-                if not np.all(np.isfinite(c)) or np.linalg.norm(ee_err) > 2.0:
-                    diverged, reason = True, f"end-effector error {np.linalg.norm(ee_err):.3g} m at t = {t:.3f} s"
-                    break
-                if last:
-                    break
-                plant_in.set(np.concatenate([applied, w]))
-                if master == "feedthrough":
-                    ctl.do_step(t, dt)
-                    step_plant(k)
-                elif master == "gs":
-                    step_plant(k)
-                    s = state_out.get()
-                    ctl_in.set(s[:ns])
-                else:
-                    ctl_in.set(s[:ns])
-                    ctl.do_step(t, dt)
-                    step_plant(k)
-                    s = state_out.get()
-                    c = ctl_out.get()
-                if master != "feedthrough" and not np.all(np.isfinite(s)):
-                    diverged, reason = True, f"non-finite plant state at t = {t + dt:.3f} s"
-                    break
-                if progress is not None:
-                    progress(k + 1, n)
-        except HarnessError as err:
-            diverged, reason = True, str(err)
-        wall = time.perf_counter() - t0
-        # how the controller read the master: predicting (Jacobi) or not, and the evidence
-        try:
-            order = float(ctl.reals(["sampling.orderCoefficient"]).get()[0])
-            predicting = bool(ctl.booleans(["flag.predicting"]).get()[0])
-        except HarnessError:  # an instance in the error state
-            order, predicting = None, None
-        return Result(scenario=scenario, data=data[:k_done + 1], diverged=diverged, reason=reason, wall_time=wall,
-                      time_in_fmus=plant.time_in_fmu + ctl.time_in_fmu, plant_warnings=plant.warnings(), limits=limits,
-                      joint_limits=first_flag, master=master, law_time_offset=law_time_offset,
-                      controller_order={"predicting": predicting, "order_coefficient": order})
+        path = ssp.write_scenario(sc, d / f"{sc.name}.ssp", fmu_dir)
+        return run_ssp(path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=False)
     finally:
-        plant.close()
-        if ctl is not None:
-            ctl.close()
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True) -> Result:
+    """Runs the SSP archive `path` (the system of `scenario`, which gives the metric windows,
+    checks and, with `[lag] where = "harness"`, the harness's lag). `keep`: the archive stays
+    (Result.ssp names it)."""
+    if master not in MASTERS:
+        raise HarnessError(f"unknown master '{master}' (one of {', '.join(MASTERS)})")
+    path = Path(path)
+    system = ssp.read_system(path)
+    for role in ("plant", "controller"):
+        if role not in system.components:
+            raise HarnessError(f"{path.name}: no component '{role}' (components: {', '.join(system.components)})")
+    harness_lag = scenario.lag if scenario.lag is not None and scenario.lag.where == "harness" else None
+    if harness_lag is not None:
+        lagged = {k: v for k, v in system.parameters.get("plant", {}).items() if k.startswith(ssp.LAG_PREFIX) and v}
+        if lagged:
+            raise HarnessError(f"{path.name}: the plant lags already ({lagged}): a harness lag would act twice")
+    unpacked = Path(tempfile.mkdtemp(prefix="amfmu-ssp-"))
+    comps: dict[str, _Component] = {}
+    try:
+        with zipfile.ZipFile(path) as z:
+            fmu_paths = {}
+            for c, src in system.components.items():
+                try:
+                    fmu_paths[c] = Path(z.extract(src, unpacked))
+                except KeyError:
+                    raise HarnessError(f"{path.name}: component '{c}': no {src} in the archive") from None
+        for c, p in fmu_paths.items():
+            comps[c] = _Component(c, Fmu(p, c, system.parameters.get(c), initialize=False, strict=strict))
+        return _run(system, comps, scenario, str(path) if keep else None, progress, t_end, master, harness_lag)
+    finally:
+        for comp in comps.values():
+            comp.fmu.close()
+        shutil.rmtree(unpacked, ignore_errors=True)
+
+
+def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag) -> Result:
+    dt, t0 = system.step, system.start_time
+    t_end = system.stop_time if t_end is None else t_end
+    plant, ctl = comps["plant"], comps["controller"]
+    # the connections, checked against the modelDescriptions
+    into: dict[str, list] = {c: [] for c in comps}
+    for cn in system.connections:
+        a, b = comps[cn.start].fmu, comps[cn.end].fmu
+        va, vb = a.vars.get(cn.start_connector), b.vars.get(cn.end_connector)
+        if va is None or va.causality != "output" or va.type != "Real":
+            raise HarnessError(f"connection {cn.start}.{cn.start_connector}: not a Real output of {a.path.name}")
+        if vb is None or vb.causality != "input" or vb.type != "Real":
+            raise HarnessError(f"connection {cn.end}.{cn.end_connector}: not a Real input of {b.path.name}")
+        if any(x.end_connector == cn.end_connector for x in into[cn.end]):
+            raise HarnessError(f"{cn.end}.{cn.end_connector} is the end of two connections")
+        into[cn.end].append(cn)
+    for c in comps.values():
+        c.in_names = [cn.end_connector for cn in into[c.name]]
+        starts = [cn.start_connector for cn in system.connections if cn.start == c.name]
+        c.out_names = list(dict.fromkeys(starts))
+        deps = _output_dependencies(c.fmu)
+        ins = set(c.in_names)
+        c.feedthrough = bool(ins) and any(deps.get(o, None) is None or deps[o] & ins for o in c.out_names)
+        c.deps = deps
+    # what the time series logs from each component
+    logged_in: dict[str, list[str]] = {c: [] for c in comps}
+    for src, name in map(source, COLUMNS):
+        if src.endswith(INPUT):
+            comp = src[:-len(INPUT)]
+            if comp not in comps:
+                raise HarnessError(f"the time series logs inputs of '{comp}', which the system does not have")
+            logged_in[comp].append(name)
+        elif src in comps:
+            c = comps[src]
+            if name not in c.fmu.vars or c.fmu.vars[name].causality != "output":
+                raise HarnessError(f"the time series logs '{name}', which is not an output of {c.fmu.path.name}")
+            d = c.deps.get(name)
+            if not c.feedthrough and (d is None or d):
+                if name not in c.dep_names:
+                    c.dep_names.append(name)
+            elif name not in c.out_names:
+                c.out_names.append(name)
+    for c, names in EXTRA_READS.items():
+        if c in comps:
+            comps[c].out_names += [n for n in names if n not in comps[c].out_names]
+    # blocks, sources and transformations
+    for c in comps.values():
+        c.out = c.fmu.reals(c.out_names)
+        c.dep = c.fmu.reals(c.dep_names) if c.dep_names else None
+        c.inp = c.fmu.reals(c.in_names) if c.in_names else None
+        c.in_buf = np.zeros(len(c.in_names))
+        by_src: dict[str, tuple[list, list]] = {}
+        for i, cn in enumerate(into[c.name]):
+            di, si = by_src.setdefault(cn.start, ([], []))
+            di.append(i)
+            si.append(comps[cn.start].out_names.index(cn.start_connector))
+        c.sources = [(comps[s], np.array(di), np.array(si)) for s, (di, si) in by_src.items()]
+        if any(cn.factor != 1.0 or cn.offset != 0.0 for cn in into[c.name]):
+            c.linear = (np.array([cn.factor for cn in into[c.name]]), np.array([cn.offset for cn in into[c.name]]))
+    if harness_lag is not None:
+        idx = []
+        for ch in harness_lag.channels:
+            if ch not in plant.in_names or into["plant"][plant.in_names.index(ch)].start != "controller":
+                fed = [cn.end_connector for cn in into["plant"] if cn.start == "controller"]
+                raise HarnessError(f"lag channel '{ch}' is not a command (one of {', '.join(fed)})")
+            idx.append(plant.in_names.index(ch))
+        plant.lag = (FirstOrderLag(harness_lag.time_constant, dt), np.array(idx))
+    ft = _topological(list(comps.values()))
+    nft = [c for c in comps.values() if not c.feedthrough]
+    nft_in = [c for c in nft if c.inp is not None]
+    dep_comps = [c for c in nft if c.dep is not None]
+
+    # the row layout: every part side by side in one buffer, and the buffer index of every column
+    parts = {"t": ["t"], "x_ed": vec("x_ed", 3), "ee_err": vec("ee_err", 3)}
+    for c in comps.values():
+        parts[c.name] = c.out_names
+        parts[c.name + ":dep"] = c.dep_names
+        parts[c.name + INPUT] = c.in_names
+    const = {}  # logged inputs that no connection feeds: their start values
+    for cname, names in logged_in.items():
+        c = comps[cname]
+        for name in names:
+            if name not in c.in_names:
+                v = c.fmu.vars.get(name)
+                if v is None or v.causality != "input":
+                    raise HarnessError(f"the time series logs input '{name}', which {c.fmu.path.name} does not have")
+                const[f"{cname}{INPUT}:{name}"] = float(v.start or 0.0)
+    parts["const"] = list(const)
+    slices, o = {}, 0
+    for key, names in parts.items():
+        slices[key], o = slice(o, o + len(names)), o + len(names)
+    buf = np.zeros(o)
+    buf[slices["const"]] = list(const.values())
+
+    def position(src, name):
+        if src in comps:
+            c = comps[src]
+            if name in c.dep_names:
+                return slices[src + ":dep"].start + c.dep_names.index(name)
+            return slices[src].start + c.out_names.index(name)
+        if src.endswith(INPUT):
+            c = comps[src[:-len(INPUT)]]
+            if name in c.in_names:
+                return slices[src].start + c.in_names.index(name)
+            return slices["const"].start + parts["const"].index(f"{src}:{name}")
+        return slices[src].start + parts[src].index(name)
+
+    gather = np.array([position(*source(col)) for col in COLUMNS])
+    dep_pos = np.concatenate([np.arange(slices[c.name + ":dep"].start, slices[c.name + ":dep"].stop) for c in dep_comps]
+                             or [np.zeros(0, dtype=int)])
+    dep_cols = np.flatnonzero(np.isin(gather, dep_pos))
+    dep_gather = gather[dep_cols]
+
+    # plant and controller specifics: joint-limit flags, actuator limits, the reference
+    joint_flags = plant.fmu.array("jointLimit")
+    limits_out = plant.fmu.booleans(joint_flags)
+    joints = ["q" + name[len("jointLimit"):] for name in joint_flags]
+    lim_names = {k: ctl.fmu.array(f"limits.{k}") for k in ("torque", "tau")}
+    lim = ctl.fmu.reals(["limits.thrustMin", "limits.thrustMax"] + lim_names["torque"] + lim_names["tau"]).get()
+    nt = len(lim_names["torque"])
+    limits = {"thrust": (float(lim[0]), float(lim[1])), "torque": [float(x) for x in lim[2:2 + nt]],
+              "tau": [float(x) for x in lim[2 + nt:]]}
+    n = int(round((t_end - t0) / dt))
+    data = np.full((n + 1, len(COLUMNS)), np.nan)
+    # the end-effector error is the plant's ee.position against the paper's reference (28),
+    # computed here independently of the controller (reference.py), with the SSD's reference.*
+    ref_params = reference.parameters(ctl.fmu.path, {k: v for k, v in system.parameters.get("controller", {}).items()
+                                                     if k.startswith("reference.")})
+    x_ed = reference.x_ed(t0 + np.arange(n + 1) * dt, ref_params)
+    s_ee = np.array([plant.out_names.index(x) for x in interface.array(plant.out_names, "ee.position")])
+    c_law_time = ctl.out_names.index("sampling.lawTime")
+    b_xed, b_err = slices["x_ed"], slices["ee_err"]
+    fills = [(c, slices[c.name], slices[c.name + INPUT]) for c in comps.values()]
+    first_flag: dict[str, float] = {}
+    last_flags = bytes(limits_out.values.nbytes)
+
+    def sample_joint_limits(t):
+        """The plant's jointLimit[k] at communication point t: the first time each is true
+        (looked at only when a flag changed)."""
+        nonlocal last_flags
+        try:
+            flags = limits_out.get()
+        except HarnessError:  # an instance in the error state
+            return
+        b = flags.tobytes()
+        if b != last_flags:
+            last_flags = b
+            for j in np.flatnonzero(flags):
+                first_flag.setdefault(joints[j], _row_time(t))
+
+    def step(c, k):
+        try:
+            c.fmu.do_step(t0 + k * dt, dt)
+        finally:
+            if c is plant:
+                sample_joint_limits(t0 + (k + 1) * dt)
+
+    def read_dep():
+        for c in dep_comps:
+            c.dep.get()
+            buf[slices[c.name + ":dep"]] = c.dep.values
+
+    def observe_dep_after(k):
+        """The last row under a conforming master: the input-dependent outputs need a step
+        under the row's inputs; one more step of those components, not recorded otherwise."""
+        for c in dep_comps:
+            sl = slices[c.name + ":dep"]
+            try:
+                if c.inp is None or not np.all(np.isfinite(c.in_buf)):
+                    raise HarnessError("non-finite inputs")
+                c.inp.set(c.in_buf)
+                c.fmu.do_step(t0 + k * dt, dt)
+                buf[sl] = c.dep.get()
+            except HarnessError:
+                buf[sl] = np.nan
+
+    def non_finite(group):
+        """The first component of `group` with a non-finite output (a sum is NaN or inf then:
+        one reduction per component; outputs are far from overflowing a sum)."""
+        for c in group:
+            if not math.isfinite(c.out.values.sum()):
+                return c
+        return None
+
+    # initial exchange in initialization mode: the non-feedthrough components' outputs, then
+    # the feedthrough components in dependency order (inputs set, outputs read)
+    for c in nft:
+        c.out.get()
+    for c in ft:
+        if c.inp is not None:
+            c.inp.set(c.inputs())
+        c.out.get()
+    for c in comps.values():
+        c.fmu.exit_initialization()
+    sample_joint_limits(t0)
+    diverged, reason = False, ""
+    law_time_offset = 0.0
+    conforming = master != "feedthrough"
+    wall0 = time.perf_counter()
+    k_done = -1
+    try:
+        for k in range(n + 1):
+            t = t0 + k * dt
+            last = k == n
+            # every component's outputs at t, as this master transfers them
+            if master == "feedthrough":
+                for c in nft:
+                    c.out.get()
+                bad = non_finite(nft)
+                if bad is not None:
+                    diverged, reason = True, f"non-finite {bad.name} outputs at t = {t:.3f} s"
+                    break
+                for c in ft:
+                    if c.inp is not None:
+                        c.inp.set(c.inputs())
+                    c.out.get()
+            elif master == "gs":
+                # the feedthrough components' inputs hold the values since the last step (or initialization)
+                for c in ft:
+                    step(c, k)
+                    c.out.get()
+            # the inputs for the step from t (the harness's lag advances here, once per step)
+            for c in nft_in:
+                c.inputs()
+            if master == "jacobi":
+                for c in ft:
+                    if c.inp is not None:
+                        c.inputs()
+            for c, sl_out, sl_in in fills:
+                buf[sl_out] = c.out.values
+                buf[sl_in] = c.in_buf
+            ft_bad = non_finite(ft) is not None
+            if master == "feedthrough" and not ft_bad:
+                # the inputs are the outputs read so far, all finite (the others checked above)
+                for c in nft_in:
+                    c.inp.set(c.in_buf)
+                read_dep()
+            else:
+                buf[dep_pos] = np.nan  # known after the step (conforming masters)
+            ee_err = plant.out.values[s_ee] - x_ed[k]
+            law_time_offset = max(law_time_offset, abs(ctl.out.values[c_law_time] - t))
+            buf[0] = t
+            buf[b_xed] = x_ed[k]
+            buf[b_err] = ee_err
+            np.take(buf, gather, out=data[k])
+            k_done = k
+            err = np.linalg.norm(ee_err)
+            stop = ft_bad or err > EE_DIVERGED_M
+            if stop:
+                diverged, reason = True, f"end-effector error {err:.3g} m at t = {t:.3f} s"
+            if stop or last:
+                if conforming and dep_comps:
+                    observe_dep_after(k)
+                    data[k, dep_cols] = buf[dep_gather]
+                break
+            if master == "feedthrough":
+                for c in ft:
+                    step(c, k)
+                for c in nft:
+                    step(c, k)
+            elif master == "gs":
+                for c in nft_in:
+                    c.inp.set(c.in_buf)
+                for c in nft:
+                    step(c, k)
+                for c in nft:
+                    c.out.get()
+                read_dep()
+                for c in ft:
+                    if c.inp is not None:
+                        c.inp.set(c.inputs())
+            else:
+                for c in nft_in:
+                    c.inp.set(c.in_buf)
+                for c in ft:
+                    if c.inp is not None:
+                        c.inp.set(c.in_buf)
+                for c in ft:
+                    step(c, k)
+                for c in nft:
+                    step(c, k)
+                for c in nft:
+                    c.out.get()
+                read_dep()
+                for c in ft:
+                    c.out.get()
+            if conforming:
+                data[k, dep_cols] = buf[dep_gather]
+                bad = non_finite(nft)
+                if bad is not None:
+                    diverged, reason = True, f"non-finite {bad.name} outputs at t = {t + dt:.3f} s"
+                    break
+            if progress is not None:
+                progress(k + 1, n)
+    except HarnessError as e:
+        diverged, reason = True, str(e)
+    wall = time.perf_counter() - wall0
+    # how the controller read the master: predicting (Jacobi) or not, and the evidence
+    try:
+        order = float(ctl.fmu.reals(["sampling.orderCoefficient"]).get()[0])
+        predicting = bool(ctl.fmu.booleans(["flag.predicting"]).get()[0])
+    except HarnessError:  # an instance in the error state
+        order, predicting = None, None
+    return Result(scenario=scenario, data=data[:k_done + 1], diverged=diverged, reason=reason, wall_time=wall,
+                  time_in_fmus=sum(c.fmu.time_in_fmu for c in comps.values()), plant_warnings=plant.fmu.warnings(),
+                  limits=limits, joint_limits=first_flag, master=master, law_time_offset=law_time_offset,
+                  controller_order={"predicting": predicting, "order_coefficient": order}, ssp=ssp_name,
+                  lag_where=None if scenario.lag is None else scenario.lag.where)

@@ -1,15 +1,17 @@
-"""The SSP closed loop (ssp.write_ssp) run in third-party co-simulation engines, through their
-public Python APIs only:
+"""A scenario's SSP system (ssp.write_scenario, target/ssp/<scenario>.ssp) run in third-party
+co-simulation engines, through their public Python APIs only:
 
 - OSP libcosim (PyPI `libcosimpy`): CosimExecution.from_ssp_file, a time-series observer;
 - ecos (PyPI `ecospy`, needs Debian's libtbb12): EcosSimulation(ssp_path=...), get_real;
 - FMPy: fmpy.ssp.simulation.simulate_ssp.
 
 Each returns an EngineResult: the plant's `ee.position[k]`, `q[k]` and the controller's
-`thrust` after every communication step. `ee_error_max_m` is the max over t in [2, 20] s of
+`thrust` after every communication step, the step and the horizon from the SSD (its OSP
+FixedStepAlgorithm annotation and DefaultExperiment) unless given. `ee_error()` is
 |ee.position - x_ed(t)|, x_ed from reference.py with the controller's `reference.*`
-parameters as the SSP sets them. Variables are addressed by name; value references come from
-the engines' own variable lists.
+parameters as the SSP sets them; `metrics(windows)` measures it with the harness's own
+functions (metrics.ee_position, metrics.divergence) over a scenario's `[metrics]` windows.
+Variables are addressed by name; value references come from the engines' own variable lists.
 
 `run(..., isolated=True)` runs the engine in a child Python process and keeps its output
 (`EngineResult.log`): the engines log the FMUs' messages from C/C++ (libcosim on standard
@@ -31,14 +33,21 @@ from pathlib import Path
 
 import numpy as np
 
-from . import interface, reference, ssp
+from . import interface, metrics, reference, ssp
+from .scenario import Metrics
 
 EE = [f"ee.position[{k}]" for k in (1, 2, 3)]
 Q = [f"q[{k}]" for k in range(1, 8)]
 THRUST = "thrust"
 # what every engine records: (component, variable)
 SIGNALS = [("plant", n) for n in EE + Q] + [("controller", THRUST)]
-ERROR_WINDOW = (2.0, 20.0)
+# ecos reads with get_real after it has set the new inputs: a get of the controller's outputs
+# then makes it evaluate the law again for the inputs just set (fmi2GetReal after fmi2SetReal),
+# which changes its later outputs (its prediction's bookkeeping), so the thrust is read from the
+# plant there: applied.thrust, the thrust of the step just taken (a get of the plant has no
+# such effect)
+ECOS_SIGNALS = [("plant", n) for n in EE + Q] + [("plant", "applied." + THRUST)]
+ERROR_FROM = 2.0  # s: ee_error_max_m over [ERROR_FROM, t_end]
 
 INSTALL = {
     "libcosim": "pip install libcosimpy==0.0.6 (pinned in requirements.txt: bash tools/setup.sh installs it)",
@@ -79,14 +88,40 @@ class EngineResult:
 
     @property
     def ee_error_max_m(self) -> float:
-        """max |ee.position - x_ed(t)| over t in [2, 20] s (NaN when nothing was recorded
-        there, inf when a value is not finite)."""
-        lo, hi = ERROR_WINDOW
+        """max |ee.position - x_ed(t)| over t in [ERROR_FROM, t_end] s, nothing excluded (NaN
+        when nothing was recorded there, inf when a value is not finite); `metrics` has the
+        scenario's windows."""
+        lo, hi = ERROR_FROM, self.t_end
         m = (self.t >= lo - 1e-9) & (self.t <= hi + 1e-9)
         if not m.any():
             return float("nan")
         e = self.ee_error()[m]
         return float(np.max(e)) if np.all(np.isfinite(e)) else float("inf")
+
+    def metrics(self, windows: Metrics | None = None) -> dict:
+        """The harness's end-effector metrics (metrics.ee_position) over the scenario's windows
+        (default: scenario.Metrics(), [2, t_end] s), on the samples up to the divergence, if
+        any: the first sample whose error is not finite or above cosim.EE_DIVERGED_M, as the
+        harness stops there; a run that stopped before t_end diverged at its last sample.
+        Adds `diverged`, `divergence_time_s` (None when it did not) and `divergence`."""
+        windows = windows or Metrics()
+        err = self.ee_error()
+        # the windows see the engine's points snapped to the nanosecond: ecos sums its steps
+        # (t = 5.999999999997 for 6 s), which would move samples across a window's edge
+        t = np.round(self.t, 9)
+        k = metrics.divergence(t, err)
+        why = None
+        if k is not None:
+            why = f"end-effector error {err[k]:.3g} m at t = {t[k]:.3f} s"
+        elif not self.completed:
+            k = t.size - 1 if t.size else None
+            why = self.error or f"stopped at t = {self.t_last:.6g} s"
+        n = t.size if k is None else k + 1
+        out = metrics.ee_position(t[:n], err[:n], windows, t[n - 1] if n else None)
+        out.update({"diverged": k is not None or not self.completed,
+                    "divergence_time_s": None if k is None else float(t[k]),
+                    "divergence": why})
+        return out
 
     def summary(self) -> dict:
         """The numbers, JSON-ready (None for NaN)."""
@@ -117,8 +152,18 @@ def _result(engine, t, values, t_end, wall, error, ssp_path):
 
     ee = np.column_stack([col(("plant", x)) for x in EE]) if n else np.zeros((0, 3))
     q = np.column_stack([col(("plant", x)) for x in Q]) if n else np.zeros((0, 7))
-    thrust = col(("controller", THRUST)) if n else np.zeros(0)
+    thrust_sig = ("controller", THRUST) if ("controller", THRUST) in values else ("plant", "applied." + THRUST)
+    thrust = col(thrust_sig) if n else np.zeros(0)
     return EngineResult(engine, t, ee, q, thrust, float(t_end), wall, error, reference_parameters(ssp_path))
+
+
+def experiment(ssp_path, step=None, t_end=None) -> tuple[float, float]:
+    """(step, t_end): as given, else the SSD's (OSP FixedStepAlgorithm, DefaultExperiment)."""
+    if step is None or t_end is None:
+        system = ssp.read_system(ssp_path)
+        step = system.step if step is None else step
+        t_end = system.stop_time if t_end is None else t_end
+    return float(step), float(t_end)
 
 
 def _steps(step, t_end):
@@ -131,7 +176,7 @@ def _steps(step, t_end):
 # -------------------------------------------------------------------------- libcosim
 
 
-def run_libcosim(ssp_path, step=1e-3, t_end=20.0, log_level="WARNING") -> EngineResult:
+def run_libcosim(ssp_path, step=None, t_end=None, log_level="WARNING") -> EngineResult:
     """OSP libcosim: CosimExecution.from_ssp_file(path, step in ns), a buffered time-series
     observer on SIGNALS, simulate_until(t_end). libcosim's own samples after steps 1..n (its
     time points, t = k h); the initial values are not returned. libcosim continues on
@@ -144,6 +189,7 @@ def run_libcosim(ssp_path, step=1e-3, t_end=20.0, log_level="WARNING") -> Engine
         from libcosimpy.CosimObserver import CosimObserver
     except (ImportError, OSError) as e:
         raise EngineUnavailable(f"libcosim (libcosimpy) cannot be loaded: {e}. Install: {INSTALL['libcosim']}") from e
+    step, t_end = experiment(ssp_path, step, t_end)
     n = _steps(step, t_end)
     log_output_level(CosimLogLevel[log_level])
     t0 = time.perf_counter()
@@ -151,9 +197,10 @@ def run_libcosim(ssp_path, step=1e-3, t_end=20.0, log_level="WARNING") -> Engine
         ex = CosimExecution.from_ssp_file(str(ssp_path), step_size=int(round(step * 1e9)))
     except AssertionError as e:
         raise RuntimeError(f"libcosim could not load {ssp_path}: {e}") from None
-    index = {c: ex.slave_index_from_instance_name(c) for c in ssp.COMPONENTS}
+    wanted = list(dict.fromkeys(c for c, _ in SIGNALS))
+    index = {c: ex.slave_index_from_instance_name(c) for c in wanted}
     if None in index.values():
-        raise RuntimeError(f"libcosim: components {index} (expected {list(ssp.COMPONENTS)})")
+        raise RuntimeError(f"libcosim: components {index} (expected {wanted})")
     refs = {}
     for c, i in index.items():
         by_name = {v.name.decode(): v.reference for v in ex.slave_variables(i)}
@@ -187,22 +234,23 @@ def run_libcosim(ssp_path, step=1e-3, t_end=20.0, log_level="WARNING") -> Engine
 # -------------------------------------------------------------------------- ecos
 
 
-def run_ecos(ssp_path, step=1e-3, t_end=20.0, log_level=None) -> EngineResult:
+def run_ecos(ssp_path, step=None, t_end=None, log_level=None) -> EngineResult:
     """ecos: EcosSimulation(step_size=h, ssp_path=...), init(0, parameter set), step() n times,
     SIGNALS read with get_real("component::variable") after every step (t = k h). ecos
     ignores the FMUs' status codes (an fmi2Error does not stop it) and prints their messages
     only at its "debug" log level (`log_level`, standard output): in-process a failure shows
     only as a stale, non-finite or diverging signal; isolated runs log at debug level and
-    report the first FMU error. Its `thrust` is the value read after the new inputs were
-    set, not the one the plant got."""
+    report the first FMU error. Its `thrust` is the plant's applied.thrust (ECOS_SIGNALS: the
+    thrust of the step just taken), not the controller's output."""
     try:
         from ecospy import EcosLib, EcosSimulation
     except (ImportError, OSError) as e:
         raise EngineUnavailable(f"ecos (ecospy) cannot be loaded: {e}. Install: {INSTALL['ecos']}") from e
+    step, t_end = experiment(ssp_path, step, t_end)
     n = _steps(step, t_end)
     if log_level:
         EcosLib.set_log_level(log_level)
-    ids = [f"{c}::{name}" for c, name in SIGNALS]
+    ids = [f"{c}::{name}" for c, name in ECOS_SIGNALS]
     has_params = bool(ssp.parameter_sets(ssp_path))
     t0 = time.perf_counter()
     try:
@@ -232,7 +280,7 @@ def run_ecos(ssp_path, step=1e-3, t_end=20.0, log_level=None) -> EngineResult:
     finally:
         sim.free()
     wall = time.perf_counter() - t0
-    values = {sig: data[:k, j] for j, sig in enumerate(SIGNALS)}
+    values = {sig: data[:k, j] for j, sig in enumerate(ECOS_SIGNALS)}
     return _result("ecos", t[:k], values, t_end, wall, error, ssp_path)
 
 
@@ -282,7 +330,7 @@ class _Tee(io.TextIOBase):
             st.flush()
 
 
-def run_fmpy(ssp_path, step=1e-3, t_end=20.0) -> EngineResult:
+def run_fmpy(ssp_path, step=None, t_end=None) -> EngineResult:
     """FMPy's simulate_ssp(path, start_time=0, stop_time, step_size); it reads neither the
     DefaultExperiment nor the ParameterBindings. It records connectors only, one row per
     step labelled with the time at the *start* of the step but holding the outputs *after* it:
@@ -293,6 +341,7 @@ def run_fmpy(ssp_path, step=1e-3, t_end=20.0) -> EngineResult:
         from fmpy.ssp.simulation import simulate_ssp
     except ImportError as e:
         raise EngineUnavailable(f"FMPy cannot be loaded: {e}. Install: {INSTALL['fmpy']}") from e
+    step, t_end = experiment(ssp_path, step, t_end)
     n = _steps(step, t_end)
     buf = io.StringIO()
     t0 = time.perf_counter()
@@ -361,14 +410,32 @@ def _run_isolated(engine, ssp_path, step, t_end, timeout):
     return res
 
 
-def run(engine, ssp_path, step=1e-3, t_end=20.0, isolated=False, timeout=600) -> EngineResult:
-    """Runs `engine` ("libcosim", "ecos" or "fmpy") on the SSP; `isolated`: in a child process
-    (EngineResult.log has its output)."""
+def run(engine, ssp_path, step=None, t_end=None, isolated=False, timeout=600) -> EngineResult:
+    """Runs `engine` ("libcosim", "ecos" or "fmpy") on the SSP (step and horizon: the SSD's
+    unless given); `isolated`: in a child process (EngineResult.log has its output)."""
     if engine not in ENGINES:
         raise ValueError(f"unknown engine '{engine}' (one of {', '.join(ENGINES)})")
+    step, t_end = experiment(ssp_path, step, t_end)
     if isolated:
         return _run_isolated(engine, ssp_path, step, t_end, timeout)
     return ENGINES[engine](ssp_path, step=step, t_end=t_end)
+
+
+def run_many(jobs, workers=None, timeout=600) -> list:
+    """Runs isolated engine jobs [(engine, ssp_path), ...] side by side, at most `workers` child
+    processes at a time (default: the machine's CPU count); each result is an EngineResult or
+    the EngineUnavailable it raised, in the jobs' order."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def one(job):
+        engine, path = job
+        try:
+            return run(engine, path, isolated=True, timeout=timeout)
+        except EngineUnavailable as e:
+            return e
+
+    with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        return list(pool.map(one, jobs))
 
 
 def _child(args):
@@ -384,16 +451,19 @@ def _child(args):
 
 
 def main(argv=None):
-    """python -m amfmu.engines [ENGINE ...]: writes the nominal SSP of the FMUs in --fmu-dir to a
-    temporary folder, runs it in each engine (each in its own process) and prints one JSON
-    summary per engine."""
+    """python -m amfmu.engines [ENGINE ...] [--scenario NAME]: writes the scenario's SSP (default
+    nominal) with the FMUs in --fmu-dir to a temporary folder, runs it in each engine (each in
+    its own process) and prints one JSON summary per engine, with the scenario's metrics."""
     import argparse
+
+    from . import scenario
 
     ap = argparse.ArgumentParser(prog="python -m amfmu.engines", description=main.__doc__.splitlines()[0])
     ap.add_argument("engines", nargs="*", default=list(ENGINES), help=f"any of {', '.join(ENGINES)} (default: all)")
+    ap.add_argument("--scenario", default="nominal", help="a scenario name or .toml path (default nominal)")
     ap.add_argument("--fmu-dir", default=str(ssp.FMU_DIR))
-    ap.add_argument("--t-end", type=float, default=20.0)
-    ap.add_argument("--step", type=float, default=1e-3)
+    ap.add_argument("--t-end", type=float, default=None, help="default: the scenario's")
+    ap.add_argument("--step", type=float, default=None, help="default: the scenario's")
     ap.add_argument("--child", choices=list(ENGINES), help=argparse.SUPPRESS)
     ap.add_argument("--ssp", help=argparse.SUPPRESS)
     ap.add_argument("--out", help=argparse.SUPPRESS)
@@ -403,12 +473,14 @@ def main(argv=None):
     bad = [e for e in args.engines if e not in ENGINES]
     if bad:
         ap.error(f"unknown engine(s) {bad}")
+    sc = scenario.load(args.scenario)
     d = Path(tempfile.mkdtemp(prefix="amfmu-ssp-"))
     try:
-        path = ssp.write_ssp(d / "nominal.ssp", args.fmu_dir, step=args.step, t_end=args.t_end)
+        path = ssp.write_scenario(sc, d / f"{sc.name}.ssp", args.fmu_dir)
         for e in args.engines:
             try:
-                s = run(e, path, step=args.step, t_end=args.t_end, isolated=True).summary()
+                r = run(e, path, step=args.step, t_end=args.t_end, isolated=True)
+                s = {**r.summary(), **r.metrics(sc.metrics)}
             except EngineUnavailable as err:
                 s = {"engine": e, "unavailable": str(err)}
             print(json.dumps(s), flush=True)

@@ -1,10 +1,12 @@
-"""The interface of the two FMUs, read from their modelDescriptions, never written out here.
+"""The interface of the FMUs, read from their modelDescriptions, never written out here.
 
-The plant's outputs and the controller's inputs carry the same names (the measured state), and
-the controller's outputs the plant's input names (the commands): `connections` derives the
-closed loop from that, for the co-simulation master (cosim.py) and the SSP writer (ssp.py)
-alike. `array` gives the elements of a structured variable (`q[1]`..`q[7]`, `base.R[1,1]`..)
-by its base name, so that callers name vectors, not their elements."""
+The plant's outputs and the controller's inputs carry the same names (the measured state), the
+controller's outputs the plant's input names (the commands), and the wrench source's outputs
+the plant's wrench input names: `connections` derives the system from that, for any number of
+components, for the SSP writer (ssp.py); the co-simulation master (cosim.py) and the engines
+then take the connections from the SSD. `array` gives the elements of a structured variable
+(`q[1]`..`q[7]`, `base.R[1,1]`..) by its base name, so that callers name vectors, not their
+elements."""
 
 import re
 from collections.abc import Iterable, Mapping
@@ -12,9 +14,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU_DIR = ROOT / "target" / "fmu"
+SSP_DIR = ROOT / "target" / "ssp"
 PLANT = "AerialManipulatorPlant"
 CONTROLLER = "AerialManipulatorController"
-COMPONENTS = {"plant": PLANT, "controller": CONTROLLER}
+WRENCH = "WrenchSource"
+# the components of every scenario's system: SSD component name -> model identifier (FMU)
+COMPONENTS = {"plant": PLANT, "controller": CONTROLLER, "wrench": WRENCH}
 
 _ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\d+(?:,\d+)*)\]$")
 
@@ -26,23 +31,34 @@ def model_variables(fmu_path) -> dict:
     return {v.name: v for v in read_model_description(str(fmu_path)).modelVariables}
 
 
-def connections(plant_vars: Mapping, controller_vars: Mapping) -> list[tuple[str, str, str]]:
-    """(start component, end component, variable name) for every Real output of one side that
-    is a Real input of the other under the same name, in modelDescription order: first plant ->
-    controller (the state), then controller -> plant (the commands)."""
+def _is(v, causality):
+    return v is not None and v.causality == causality and v.type == "Real"
+
+
+def connections(variables: Mapping[str, Mapping]) -> list[tuple[str, str, str]]:
+    """(start component, end component, variable name) for every Real output of one component
+    that is a Real input of another under the same name. `variables`: component -> {name:
+    variable} (model_variables); the order is that of the components, then of each start
+    component's modelDescription: for plant, controller, wrench first plant -> controller (the
+    state), then controller -> plant (the commands), then wrench -> plant (the wrenches).
+    ValueError when an input would be fed by two components."""
     out = []
-    sides = {"plant": plant_vars, "controller": controller_vars}
-    for a, b in (("plant", "controller"), ("controller", "plant")):
-        va, vb = sides[a], sides[b]
-        for name, v in va.items():
-            w = vb.get(name)
-            if v.causality == "output" and v.type == "Real" and w is not None and w.causality == "input" and w.type == "Real":
-                out.append((a, b, name))
+    fed = {}
+    for a, va in variables.items():
+        for b, vb in variables.items():
+            if a == b:
+                continue
+            for name, v in va.items():
+                if _is(v, "output") and _is(vb.get(name), "input"):
+                    if (b, name) in fed:
+                        raise ValueError(f"input {b}.{name} would be fed by both {fed[(b, name)]} and {a}: connect it by hand")
+                    fed[(b, name)] = a
+                    out.append((a, b, name))
     return out
 
 
 def connected(conns: Iterable[tuple[str, str, str]], start: str) -> list[str]:
-    """The names of the connections that start at component `start`, in their order."""
+    """The names of the connections (start, end, name) that start at component `start`, in their order."""
     return [name for a, _, name in conns if a == start]
 
 

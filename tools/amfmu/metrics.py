@@ -3,11 +3,15 @@
 The time windows come from the scenario (`[metrics]`, scenario.Metrics: `from`, `exclude`,
 the peak windows). Two metrics carry their time in their name and so keep it fixed here:
 `saturated_fraction_after_1s*` (SATURATION_FROM) and `ee_position_error_after_13s_max_m`
-(RECOVERED_FROM)."""
+(RECOVERED_FROM).
+
+The end-effector numbers (ee_position, divergence) are functions of the time and the error
+alone, so that the harness's runs and the third-party engines' (engines.py) are measured
+alike, from the scenario's windows."""
 
 import numpy as np
 
-from .cosim import COL, Result
+from .cosim import COL, EE_DIVERGED_M, Result
 from .scenario import Metrics
 
 SATURATION_FROM = 1.0  # s: saturated_fraction_after_1s, ..._outside_windows
@@ -35,6 +39,30 @@ def _peak(err, t, window):
     return None if window is None else _max(err[(t >= window[0]) & (t <= window[1])])
 
 
+def ee_position(t, err, metrics: Metrics, t_end=None) -> dict:
+    """The end-effector position metrics of an error |ee.position - x_ed| (m) at the times t
+    (s): max and RMS over [from, t_end] outside the excluded windows (t_end: the last time),
+    the peaks in the peak windows (None when the window is not given or holds no sample)."""
+    t, err = np.asarray(t, dtype=float), np.asarray(err, dtype=float)
+    if t.size == 0:
+        return {"ee_position_error_max_m": None, "ee_position_error_rms_m": None,
+                "ee_position_peak_heli_push_m": None, "ee_position_peak_ee_wrench_m": None}
+    m = window_mask(t, t[-1] if t_end is None else t_end, metrics)
+    return {
+        "ee_position_error_max_m": _max(err[m]),
+        "ee_position_error_rms_m": float(np.sqrt(np.mean(err[m] ** 2))) if m.any() else None,
+        "ee_position_peak_heli_push_m": _peak(err, t, metrics.peak_heli_push),
+        "ee_position_peak_ee_wrench_m": _peak(err, t, metrics.peak_ee_wrench),
+    }
+
+
+def divergence(t, err, limit=EE_DIVERGED_M) -> int | None:
+    """The index of the first sample at which the error is not finite or above `limit` (m),
+    the harness's divergence criterion (cosim.EE_DIVERGED_M); None when there is none."""
+    bad = ~(np.asarray(err, dtype=float) <= limit)
+    return int(np.argmax(bad)) if bad.any() else None
+
+
 def summary(res: Result) -> dict:
     w = res.scenario.metrics
     t = res.col("t")
@@ -54,6 +82,9 @@ def summary(res: Result) -> dict:
     s = {
         "scenario": res.scenario.name,
         "master": res.master,
+        # the system run (the SSP archive; None: a temporary one) and who applied the [lag]
+        "ssp": res.ssp,
+        "actuator_lag": res.lag_where,
         # the controller's outputs of each row belong to that row's time (sampling.lawTime)
         "controller_law_time_offset_max_s": float(res.law_time_offset),
         # whether the controller predicted (it tells Jacobi from Gauss-Seidel: sampling.detectOrder)
@@ -61,10 +92,7 @@ def summary(res: Result) -> dict:
         "diverged": bool(res.diverged),
         "divergence": res.reason or None,
         "t_end": float(t[-1]),
-        "ee_position_error_max_m": _max(ee_err[m]),
-        "ee_position_error_rms_m": float(np.sqrt(np.mean(ee_err[m] ** 2))) if m.any() else None,
-        "ee_position_peak_heli_push_m": _peak(ee_err, t, w.peak_heli_push),
-        "ee_position_peak_ee_wrench_m": _peak(ee_err, t, w.peak_ee_wrench),
+        **ee_position(t, ee_err, w, t[-1]),
         "ee_position_error_after_13s_max_m": _max(ee_err[t >= RECOVERED_FROM]),
         "ee_orientation_error_max_rad": _max(ang[m]),
         "com_error_max_m": _max(com_err[after]),

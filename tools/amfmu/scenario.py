@@ -1,9 +1,33 @@
 """Scenario files (TOML): horizon, step, external wrenches, actuator lag, plant and
 controller parameters, the time windows of the metrics and the pass/fail criteria of the
-paper's claims."""
+paper's claims.
+
+A scenario is the one source of its system: ssp.write_scenario turns it into an SSP 1.0 file
+(`amfmu ssp`, target/ssp/<name>.ssp) that the harness (cosim.py) and third-party engines run.
+What the tables become there:
+
+- `t_end`, `dt`: the SSD's DefaultExperiment (stopTime) and the OSP FixedStepAlgorithm
+  annotation (baseStepSize);
+- `[plant]`, `[controller]`: parameter bindings of the components `plant` and `controller`
+  ({variable name = value}, typed by the modelDescription);
+- `[[wrench]]` (`target` "base" or "ee", `t_start`, `t_stop` in s, `force`, `moment`: 3 numbers
+  each, world frame): the windows of the component `wrench` (WrenchSource.fmu, at most as many
+  as it has, 8), in their order: `window{k}.target` (1 base, 2 ee), `.start`, `.stop`,
+  `.force[1..3]`, `.moment[1..3]`; active while t_start <= t < t_stop, t the communication
+  point at which the plant's step starts;
+- `[lag]` (`time_constant` T in s, `channels`: command names, e.g. "thrust", "torque[1]"):
+  the first-order actuator lag T dy/dt = u - y on those commands, started at the first one.
+  `where` says who applies it:
+    - "plant" (default): the plant's own parameters `lag.<channel>` = T (the lag integrated in
+      the plant's RK4, exact under the held input); any engine running the SSP reproduces it;
+    - "harness": the SSP carries no lag; the harness's FirstOrderLag (cosim.py) sits between
+      controller and plant and hands the plant the mean of y over each step (the old
+      harness's scheme, kept for comparison). Third-party engines cannot reproduce this: they
+      run the SSP as written, without the lag.
+  `amfmu run --lag plant|harness` overrides `where` for any scenario with a [lag]."""
 
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .fmu import HarnessError
@@ -20,10 +44,15 @@ class Wrench:
     moment: list
 
 
+LAG_WHERE = ("plant", "harness")
+TARGETS = ("base", "ee")
+
+
 @dataclass
 class Lag:
     time_constant: float
     channels: list
+    where: str = "plant"  # LAG_WHERE: the plant's lag.* parameters, or the harness's FirstOrderLag
 
 
 Window = tuple[float, float]
@@ -97,22 +126,63 @@ def available():
     return [n for n in ORDER if n in names] + sorted(names - set(ORDER))
 
 
+def _number(x):
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _wrench(w: dict, where: str) -> Wrench:
+    wr = Wrench(**w)
+    if wr.target not in TARGETS:
+        raise HarnessError(f"{where}: wrench target must be 'base' or 'ee', not '{wr.target}'")
+    for key in ("force", "moment"):
+        v = getattr(wr, key)
+        if not (isinstance(v, list) and len(v) == 3 and all(map(_number, v))):
+            raise HarnessError(f"{where}: wrench {key} must be 3 numbers (world frame), not {v!r}")
+    if not (_number(wr.t_start) and _number(wr.t_stop) and wr.t_start <= wr.t_stop):
+        raise HarnessError(f"{where}: wrench t_start, t_stop must be numbers with t_start <= t_stop, "
+                           f"not {wr.t_start!r}, {wr.t_stop!r}")
+    return wr
+
+
+def _lag(d: dict, where: str) -> Lag:
+    lag = Lag(**d)
+    if lag.where not in LAG_WHERE:
+        raise HarnessError(f"{where}: [lag] where must be one of {', '.join(map(repr, LAG_WHERE))}, not {lag.where!r}")
+    if not (_number(lag.time_constant) and lag.time_constant > 0):
+        raise HarnessError(f"{where}: [lag] time_constant must be a positive number (s), not {lag.time_constant!r}")
+    if not (isinstance(lag.channels, list) and lag.channels and all(isinstance(c, str) for c in lag.channels)):
+        raise HarnessError(f"{where}: [lag] channels must be a non-empty list of command names, not {lag.channels!r}")
+    return lag
+
+
 def load(name_or_path) -> Scenario:
     p = Path(name_or_path)
     if not p.suffix:
         p = SCENARIO_DIR / f"{name_or_path}.toml"
     if not p.is_file():
         raise HarnessError(f"unknown scenario '{name_or_path}' (available: {', '.join(available())}, or a path to a .toml file)")
-    d = tomllib.loads(p.read_text())
     try:
-        wrenches = [Wrench(**w) for w in d.get("wrench", [])]
-        for w in wrenches:
-            if w.target not in ("base", "ee"):
-                raise HarnessError(f"{p.name}: wrench target must be 'base' or 'ee', not '{w.target}'")
-        lag = Lag(**d["lag"]) if "lag" in d else None
+        d = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise HarnessError(f"{p.name}: not valid TOML ({e})") from None
+    try:
+        wrenches = [_wrench(w, p.name) for w in d.get("wrench", [])]
+        lag = _lag(d["lag"], p.name) if "lag" in d else None
         metrics = Metrics.from_table(d.get("metrics", {}), f"{p.name} [metrics]")
         return Scenario(name=d["name"], description=d.get("description", ""), t_end=float(d["t_end"]), dt=float(d["dt"]),
                         wrenches=wrenches, lag=lag, plant=d.get("plant", {}), controller=d.get("controller", {}),
                         checks=d.get("checks", {}), metrics=metrics, report_only=bool(d.get("report_only", False)), path=p)
     except (KeyError, TypeError) as e:
         raise HarnessError(f"{p.name}: malformed scenario ({e})") from None
+
+
+def with_lag(sc: Scenario, where: str | None) -> Scenario:
+    """`sc` with its [lag] applied by `where` (LAG_WHERE; None: as the scenario says). A copy
+    when it changes; HarnessError for a scenario without a [lag]."""
+    if where is None or (sc.lag is not None and sc.lag.where == where):
+        return sc
+    if where not in LAG_WHERE:
+        raise HarnessError(f"lag: where must be one of {', '.join(LAG_WHERE)}, not {where!r}")
+    if sc.lag is None:
+        raise HarnessError(f"scenario '{sc.name}' has no [lag] to apply in the {where}")
+    return replace(sc, lag=replace(sc.lag, where=where))

@@ -18,22 +18,16 @@ from amfmu import cli, cosim, engines, interface, reference, scenario, ssp
 from conftest import FMU_DIR, build_fmu
 
 EE_ERROR_TARGET_M = 1e-4  # 0.1 mm over t in [2, 20] s
-EE_MATCH_M = 1e-9  # an engine's ee.position against the harness's jacobi run of the same SSP
+# an engine's ee.position against the harness's jacobi run of the same SSP when the harness
+# keeps time as the engine does (CLOCK): the same scheme (every case agrees to the bit here)
+EE_SAME_CLOCK_M = 1e-12
+# ... and with the harness's own clock (k h): the communication points differ in their last
+# bits, which the end-effector wrench of `disturbances` amplifies (cond(J3) about 7e3) to 1.3e-9 m
+EE_MATCH_M = 1e-8
 T_END = 20.0
 STEP = 1e-3
 SCENARIOS = scenario.available()
 EE = [f"ee[{k}]" for k in (1, 2, 3)]
-
-# ecos re-reads every FMU right after setting its inputs (ecos simulation::step: the connections'
-# transferData, then apply_sets and apply_gets on every instance): the controller then evaluates
-# the law again for the state just set, and its next prediction integrates under those outputs
-# instead of the commands the plant got. Where the prediction is exact (nominal) that changes
-# nothing; with wrenches or a lag it does (the harness's jacobi master with that extra read
-# reproduces ecos to 7e-10 m in `disturbances`). A controller matter (the commands it predicts
-# under), reported; strict, so that the mark goes when the controller changes.
-ECOS_REREADS = pytest.mark.xfail(strict=True, raises=AssertionError, reason="ecos reads the controller after setting its inputs; "
-                                 "the controller then predicts under the re-evaluated commands (see ECOS_REREADS)")
-
 
 @pytest.fixture(scope="module")
 def fmu_dir():
@@ -232,19 +226,24 @@ def engine_runs(ssp_dir):
     pool.shutdown(wait=True, cancel_futures=True)
 
 
+# how each engine keeps time (cosim.CLOCKS): the harness's jacobi master with the same clock
+# is the same scheme to the last bit
+CLOCK = {"libcosim": "ns", "ecos": "sum"}
+
+
 @pytest.fixture(scope="module")
 def jacobi_runs(ssp_dir):
     cache = {}
 
-    def get(name):
-        if name not in cache:
-            cache[name] = cosim.run(scenario.load(name), master="jacobi", ssp_path=ssp_dir / f"{name}.ssp")
-        return cache[name]
+    def get(name, clock="kh"):
+        if (name, clock) not in cache:
+            cache[name, clock] = cosim.run(scenario.load(name), master="jacobi", ssp_path=ssp_dir / f"{name}.ssp", clock=clock)
+        return cache[name, clock]
 
     return get
 
 
-def compare_with_the_harness(r, res):
+def compare_with_the_harness(r, res, whole=False):
     """max |ee.position(engine) - ee.position(harness jacobi)| (m) at the engine's points k h,
     k = 1.. (the harness's rows k), and the points compared. A run that diverges in the
     harness is compared over its first half: an unstable loop amplifies the engines' different
@@ -252,7 +251,7 @@ def compare_with_the_harness(r, res):
     any fixed tolerance; the divergence itself must come at the same point."""
     ee = res.data[:, [cosim.COL[c] for c in EE]]
     n = min(r.t.size, len(ee) - 1)
-    if res.diverged:
+    if res.diverged and not whole:
         n = (len(ee) - 1) // 2
     assert np.allclose(r.t[:n], res.col("t")[1:n + 1], rtol=0, atol=1e-9)
     return float(np.max(np.abs(r.ee[:n] - ee[1:n + 1]))), n
@@ -260,11 +259,11 @@ def compare_with_the_harness(r, res):
 
 def _engine_cases():
     for name in SCENARIOS:
-        sc = scenario.load(name)
         for engine in ("libcosim", "ecos"):
-            # the controller's prediction is exact without wrenches and lag: ecos's extra read changes nothing
-            rereads = engine == "ecos" and (sc.wrenches or sc.lag is not None)
-            yield pytest.param(name, engine, marks=[ECOS_REREADS] if rereads else [], id=f"{name}-{engine}")
+            # ecos re-reads every FMU right after setting its inputs (simulation::step:
+            # transferData, then apply_sets and apply_gets): the controller's second evaluation
+            # at a communication point only reports (fmu-controller/src/lib.rs, `issued`)
+            yield pytest.param(name, engine, id=f"{name}-{engine}")
 
 
 @pytest.mark.parametrize("name,engine", list(_engine_cases()))
@@ -278,7 +277,12 @@ def test_every_scenario_in_engine_is_the_harness_jacobi_run(name, engine, engine
         assert r.completed, f"{engine}: stopped at t = {r.t_last} s: {r.error}\n{r.log[-2000:]}"
         assert r.t.size == round(sc.t_end / sc.dt) and r.t_last == pytest.approx(sc.t_end)
     diff, n = compare_with_the_harness(r, res)
-    print(f"{name} / {engine}: max |ee - ee(harness jacobi)| = {diff:.3g} m over {n} points, wall {r.wall_time:.2f} s")
+    # with the engine's own clock the harness's jacobi master is the same scheme: every point
+    # up to the end (or the divergence) agrees
+    same, n_same = compare_with_the_harness(r, jacobi_runs(name, CLOCK[engine]), whole=True)
+    print(f"{name} / {engine}: max |ee - ee(harness jacobi)| = {diff:.3g} m over {n} points, with the engine's clock "
+          f"{same:.3g} m over {n_same} points, wall {r.wall_time:.2f} s")
+    assert same <= EE_SAME_CLOCK_M, (name, engine, same)
     assert diff <= EE_MATCH_M, (name, engine, diff)
     # the harness's metrics of the engine's run: the harness's own numbers
     m = r.metrics(sc.metrics)

@@ -148,6 +148,14 @@ pub struct ControllerFmu {
     predicted: Option<Prediction>,
     /// The generalized acceleration the model lacked over the last predicted interval.
     residual: V13,
+    /// The commands of the first evaluation at the latest communication point: what the
+    /// plant holds over the step from it, so what a prediction from there assumes. A master
+    /// may read the outputs again at the same point after setting the inputs once more (ecos
+    /// does, after every exchange): that evaluation reports the law for the state just set
+    /// but leaves the issued commands and everything that evolves in time as they were.
+    issued: Option<Commands>,
+    /// The communication point (after initialization) of the last first evaluation.
+    evaluated_at: Option<f64>,
     order: OrderDetector,
     /// Start-up: whether a valid state has arrived, steps since initialization, the start
     /// time, and whether the start state is standing in for the inputs.
@@ -284,7 +292,7 @@ impl ControllerFmu {
         if !ctl.params.detect_order || self.order.gauss_seidel.is_some() {
             return;
         }
-        let mut du = vrs().commands.read(v).generalized() - p.command;
+        let mut du = self.issued(v).generalized() - p.command;
         // through the actuator model, a command change acts on thrust and body torques only
         // by the lag's mean response over the interval
         let lag = ctl.params.robust.lag_time_constant;
@@ -322,6 +330,12 @@ impl ControllerFmu {
         }
     }
 
+    /// The commands issued at the latest communication point ([`ControllerFmu::issued`]; the
+    /// outputs before the first evaluation).
+    fn issued(&self, v: &Values) -> Commands {
+        self.issued.unwrap_or_else(|| vrs().commands.read(v))
+    }
+
     /// Whether every input is exactly 0.
     fn inputs_all_zero(v: &Values) -> bool {
         let r = vrs();
@@ -342,8 +356,36 @@ impl ControllerFmu {
         }
     }
 
-    /// Evaluates the law for the base state, predicted to `t` when asked for.
+    /// Evaluates the law for the base state, predicted to `t` when asked for. A second
+    /// evaluation at the same communication point (the inputs set again after a read) only
+    /// reports: what evolves in time (the prediction and its residual, the order detector,
+    /// the actuator model and observer, the issued commands) stays as the first left it.
     fn evaluate(&mut self, v: &mut Values, t: f64, inputs_time: f64, initialized: bool, log: &Logger) -> Result<(), String> {
+        let repeat = initialized && self.evaluated_at == Some(t);
+        let kept = repeat.then(|| (self.predicted, self.residual, self.order, self.robust_time, self.ctl.as_ref().map(|c| c.robust)));
+        let result = self.evaluate_once(v, t, inputs_time, initialized, log);
+        match kept {
+            Some((predicted, residual, order, robust_time, robust)) => {
+                self.predicted = predicted;
+                self.residual = residual;
+                self.order = order;
+                self.robust_time = robust_time;
+                if let (Some(c), Some(r)) = (self.ctl.as_mut(), robust) {
+                    c.robust = r;
+                }
+            }
+            None if result.is_ok() => {
+                self.issued = Some(vrs().commands.read(v));
+                if initialized {
+                    self.evaluated_at = Some(t);
+                }
+            }
+            None => {}
+        }
+        result
+    }
+
+    fn evaluate_once(&mut self, v: &mut Values, t: f64, inputs_time: f64, initialized: bool, log: &Logger) -> Result<(), String> {
         let base = self.base(v, inputs_time, initialized, log)?;
         let ctl = self.ctl.as_ref().expect("controller built at initialization");
         // until the order is known (sampling.detectOrder), the law takes the prediction (right
@@ -358,7 +400,7 @@ impl ControllerFmu {
         let probing = ctl.params.predict && undecided && lag && base.measured;
         let (t_law, x) = if (predicting || probing) && t > base.time {
             self.advance_robust(base.time);
-            let c = vrs().commands.read(v);
+            let c = self.issued(v);
             let ctl = self.ctl.as_mut().expect("controller built at initialization");
             let x = ctl
                 .predict(&base.x, t - base.time, &c, &self.residual)
@@ -428,6 +470,8 @@ impl ControllerFmu {
         self.steps = 0;
         self.start_time = t0;
         self.holding = false;
+        self.issued = None;
+        self.evaluated_at = None;
         if let Some(c) = self.ctl.as_mut() {
             c.robust = robust::RobustState::default();
         }
@@ -519,6 +563,11 @@ impl FmuModel for ControllerFmu {
         w.f64(self.steps as f64);
         w.f64(self.start_time);
         w.u8(self.holding as u8);
+        w.u8(self.issued.is_some() as u8);
+        let c = self.issued.map_or([0.0; 11], |c| std::array::from_fn(|k| c.generalized()[k + 2]));
+        w.f64s(&c);
+        w.u8(self.evaluated_at.is_some() as u8);
+        w.f64(self.evaluated_at.unwrap_or(0.0));
     }
 
     fn load(&mut self, v: &Values, r: &mut Reader, initialized: bool) -> Result<(), String> {
@@ -569,6 +618,20 @@ impl FmuModel for ControllerFmu {
         self.steps = r.f64()? as u64;
         self.start_time = r.f64()?;
         self.holding = r.u8()? != 0;
+        let has_issued = r.u8()? != 0;
+        let mut c = [0.0; 11];
+        r.f64s(&mut c)?;
+        if let Some(k) = c.iter().position(|x| !x.is_finite()) {
+            return Err(format!("the FMU state's issued command {k} is {} (not finite)", c[k]));
+        }
+        self.issued = has_issued.then(|| Commands {
+            thrust: c[0],
+            torque: V3::new(c[1], c[2], c[3]),
+            tau: nalgebra::SVector::<f64, 7>::from_column_slice(&c[4..]),
+        });
+        let has_eval = r.u8()? != 0;
+        let at = r.f64()?;
+        self.evaluated_at = has_eval.then_some(at);
         if initialized {
             self.ensure_built(v, None)?;
             if let Some(c) = self.ctl.as_mut() {

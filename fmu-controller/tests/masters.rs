@@ -119,3 +119,37 @@ fn the_controller_tells_gauss_seidel_from_jacobi() {
         }
     }
 }
+
+#[test]
+fn a_master_that_sets_and_reads_again_after_the_exchange_is_the_jacobi_loop() {
+    // ecos, after every exchange, sets each FMU's inputs and reads its outputs once more (not
+    // transferred): the controller evaluates the law again for the state just set, but what
+    // the plant holds and the prediction assumes stay those of the first read. Bit for bit
+    // the Jacobi loop: with an unknown wrench (the residual at work) and with the actuator lag
+    // in the plant against the robustified law (actuator model and observer).
+    let (p, c) = (fmu_plant::vrs(), fmu_controller::vrs());
+    let push = [(p.ee_force, 15.0), (p.ee_force + 1, -10.0), (p.base_force + 2, 30.0)];
+    let tc = 0.04551;
+    let lagged = [(p.lag_thrust, tc), (p.lag_torque, tc), (p.lag_torque + 1, tc), (p.lag_torque + 2, tc)];
+    let robust = [
+        (c.robust_lag, tc),
+        (c.robust_observer, 10.0),
+        (c.robust_sample_time, H),
+        (c.lambda_bar, 1.0),
+        (c.lambda_bar + 1, 1.0),
+        (c.lambda_bar + 2, 1.0),
+        (c.k_r, 400.0),
+        (c.k_w, 40.0),
+    ];
+    let gyro = [(p.gyroscope, true)];
+    let cases: [(&str, &[(u32, f64)], &[(u32, bool)], &[(u32, f64)]); 2] =
+        [("unknown wrench", &[], &[], &push), ("lag, gyroscope, robustified law", &robust, &gyro, &lagged)];
+    for (name, ctl_reals, plant_bools, plant_reals) in cases {
+        let run = |m| Loop::configured_all(m, H, &[], ctl_reals, plant_bools, plant_reals).run(STEPS);
+        let (jac, ecos) = (run(Master::Jacobi), run(Master::JacobiRereading));
+        let d = max_diff(&jac, &ecos);
+        assert_eq!(d, 0.0, "{name}: the re-reading master is {d:e} m from Jacobi");
+        // and the case is not trivial: the loop moves
+        assert!(max_diff(&jac[..1], &jac[STEPS - 1..]) > 1e-4, "{name}");
+    }
+}

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cosim, metrics, plots, scenario, ssp
+from . import cosim, metrics, plots, replay, scenario, ssp
 from .fmu import HarnessError
 from .interface import ROOT, SSP_DIR
 
@@ -56,6 +56,8 @@ def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None, master="feedthro
     np.savetxt(out / "timeseries.csv", res.data, delimiter=",", header=",".join(cosim.COLUMNS), comments="", fmt="%.12g")
     if make_plots:
         s["figures"] = [p.name for p in plots.figures(res, out)]
+        # the 3D replay, one self-contained page (replay.py)
+        s["replay"] = replay.write(out, summary=s).name
     (out / "summary.json").write_text(json.dumps(s, indent=2))
     return s
 
@@ -342,8 +344,11 @@ def main(argv=None):
     b = sub.add_parser("bench", help="wall time of the 20 s nominal scenario and the share inside the FMUs")
     b.add_argument("--master", choices=cosim.MASTERS, default="feedthrough")
     b.add_argument("--ssp-dir", default=str(SSP_DIR))
+    replay.add_parser(sub)
     args = ap.parse_args(argv)
     try:
+        if args.cmd == "view":
+            return replay.cmd_view(args)
         if args.cmd == "list":
             for n in scenario.available():
                 print(f"{n:18s} {scenario.load(n).description}")

@@ -45,7 +45,10 @@ def vec(name, n):
 COLUMNS = (["t"] + vec("ee", 3) + vec("ee_ref", 3) + vec("ee_err", 3) + ["ee_angle_err"] + vec("com", 3) + vec("com_ref", 3)
            + vec("com_err", 3) + vec("eR", 3) + ["thrust_cmd"] + vec("torque_cmd", 3) + vec("tau_cmd", 7)
            + ["thrust_applied"] + vec("torque_applied", 3) + ["thrust_raw"] + vec("torque_raw", 3) + vec("tau_raw", 7)
-           + ["j3_cond"] + vec("q", 7) + vec("base_force", 3) + vec("ee_force", 3))
+           + ["j3_cond"] + vec("q", 7) + vec("base_force", 3) + vec("ee_force", 3)
+           # the base pose (base.R row-major, body -> world) and the external moments: what the
+           # 3D replay (replay.py) needs beyond the above
+           + vec("base_p", 3) + vec("base_R", 9) + vec("base_moment", 3) + vec("ee_moment", 3))
 COL = {c: i for i, c in enumerate(COLUMNS)}
 
 INPUT = ".input"  # source "<component>.input": that component's inputs as set for the step from t
@@ -81,15 +84,26 @@ SOURCES = {
     "q": ("plant", "q"),
     "base_force": ("plant" + INPUT, "base.force"),
     "ee_force": ("plant" + INPUT, "ee.force"),
+    "base_p": ("plant", "base.position"),
+    "base_R": ("plant", "base.R"),
+    "base_moment": ("plant" + INPUT, "base.moment"),
+    "ee_moment": ("plant" + INPUT, "ee.moment"),
 }
 # what else the master reads from a component with its outputs
 EXTRA_READS = {"controller": ["sampling.lawTime"]}
 
 
+# vector columns of matrix variables: column k of `name[k]` is element ((k-1) // n + 1, (k-1) % n + 1)
+MATRIX_COLUMNS = {"base_R": 3}
+
+
 def source(column: str) -> tuple[str, str]:
-    """(source, variable name) of a CSV column (SOURCES)."""
+    """(source, variable name) of a CSV column (SOURCES, MATRIX_COLUMNS)."""
     base, sep, rest = column.partition("[")
     src, var = SOURCES[base]
+    if base in MATRIX_COLUMNS and sep:
+        n, k = MATRIX_COLUMNS[base], int(rest.rstrip("]")) - 1
+        return src, f"{var}[{k // n + 1},{k % n + 1}]"
     return src, var + sep + rest
 
 
@@ -215,26 +229,55 @@ def _topological(comps: list[_Component]) -> list[_Component]:
 
 
 def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False, lag=None,
-        ssp_path=None) -> Result:
+        ssp_path=None, clock="kh") -> Result:
     """One co-simulation of `scenario`: its SSP system (`ssp_path`, or one written from the
     scenario to a temporary folder with the FMUs of `fmu_dir`), run by the master `master`
     (MASTERS); the initial exchange is done in initialization mode, as masters do. `lag`:
     who applies the scenario's [lag] ("plant", "harness"; None: as the scenario says).
-    `strict`: any non-OK status stops the run (PyFMI's behaviour)."""
+    `strict`: any non-OK status stops the run (PyFMI's behaviour). `clock`: how the master
+    keeps time (CLOCKS; the harness's own is "kh", the others reproduce an engine's)."""
     if master not in MASTERS:
         raise HarnessError(f"unknown master '{master}' (one of {', '.join(MASTERS)})")
     sc = with_lag(scenario, lag)
     if ssp_path is not None:
-        return run_ssp(ssp_path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=True)
+        return run_ssp(ssp_path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=True, clock=clock)
     d = Path(tempfile.mkdtemp(prefix="amfmu-run-"))
     try:
         path = ssp.write_scenario(sc, d / f"{sc.name}.ssp", fmu_dir)
-        return run_ssp(path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=False)
+        return run_ssp(path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=False, clock=clock)
     finally:
         shutil.rmtree(d, ignore_errors=True)
 
 
-def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True) -> Result:
+CLOCKS = {
+    "kh": "communication points t0 + k h, steps h (the harness, FMPy)",
+    "ns": "integer nanoseconds: t_k = k h_ns / 1e9, steps t_(k+1) - t_k (libcosim)",
+    "sum": "a running sum: t_(k+1) = t_k + h, steps h (ecos)",
+}
+
+
+def communication_points(clock: str, t0: float, dt: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The n + 1 communication points and the n step sizes of a fixed-step master that keeps
+    time as `clock` does (CLOCKS): the masters agree on a trajectory to the last bit only when
+    they agree on these."""
+    if clock == "kh":
+        t = t0 + np.arange(n + 1) * dt
+        return t, np.full(n, dt)
+    if clock == "ns":
+        h_ns, t0_ns = round(dt * 1e9), round(t0 * 1e9)
+        t = np.array([(t0_ns + k * h_ns) / 1e9 for k in range(n + 1)])
+        return t, np.diff(t)
+    if clock == "sum":
+        t = np.empty(n + 1)
+        t[0] = t0
+        for k in range(n):
+            t[k + 1] = t[k] + dt
+        return t, np.full(n, dt)
+    raise HarnessError(f"unknown clock '{clock}' (one of {', '.join(CLOCKS)})")
+
+
+def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True,
+            clock="kh") -> Result:
     """Runs the SSP archive `path` (the system of `scenario`, which gives the metric windows,
     checks and, with `[lag] where = "harness"`, the harness's lag). `keep`: the archive stays
     (Result.ssp names it)."""
@@ -262,14 +305,14 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
                     raise HarnessError(f"{path.name}: component '{c}': no {src} in the archive") from None
         for c, p in fmu_paths.items():
             comps[c] = _Component(c, Fmu(p, c, system.parameters.get(c), initialize=False, strict=strict))
-        return _run(system, comps, scenario, str(path) if keep else None, progress, t_end, master, harness_lag)
+        return _run(system, comps, scenario, str(path) if keep else None, progress, t_end, master, harness_lag, clock)
     finally:
         for comp in comps.values():
             comp.fmu.close()
         shutil.rmtree(unpacked, ignore_errors=True)
 
 
-def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag) -> Result:
+def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag, clock="kh") -> Result:
     dt, t0 = system.step, system.start_time
     t_end = system.stop_time if t_end is None else t_end
     plant, ctl = comps["plant"], comps["controller"]
@@ -392,12 +435,14 @@ def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag
     limits = {"thrust": (float(lim[0]), float(lim[1])), "torque": [float(x) for x in lim[2:2 + nt]],
               "tau": [float(x) for x in lim[2 + nt:]]}
     n = int(round((t_end - t0) / dt))
+    # one point and step more than the rows: the last row of a gs master steps the controller
+    times, steps = communication_points(clock, t0, dt, n + 1)
     data = np.full((n + 1, len(COLUMNS)), np.nan)
     # the end-effector error is the plant's ee.position against the paper's reference (28),
     # computed here independently of the controller (reference.py), with the SSD's reference.*
     ref_params = reference.parameters(ctl.fmu.path, {k: v for k, v in system.parameters.get("controller", {}).items()
                                                      if k.startswith("reference.")})
-    x_ed = reference.x_ed(t0 + np.arange(n + 1) * dt, ref_params)
+    x_ed = reference.x_ed(times[:n + 1], ref_params)
     s_ee = np.array([plant.out_names.index(x) for x in interface.array(plant.out_names, "ee.position")])
     c_law_time = ctl.out_names.index("sampling.lawTime")
     b_xed, b_err = slices["x_ed"], slices["ee_err"]
@@ -421,10 +466,10 @@ def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag
 
     def step(c, k):
         try:
-            c.fmu.do_step(t0 + k * dt, dt)
+            c.fmu.do_step(times[k], steps[k])
         finally:
             if c is plant:
-                sample_joint_limits(t0 + (k + 1) * dt)
+                sample_joint_limits(times[k + 1])
 
     def read_dep():
         for c in dep_comps:
@@ -440,7 +485,7 @@ def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag
                 if c.inp is None or not np.all(np.isfinite(c.in_buf)):
                     raise HarnessError("non-finite inputs")
                 c.inp.set(c.in_buf)
-                c.fmu.do_step(t0 + k * dt, dt)
+                c.fmu.do_step(times[k], dt)
                 buf[sl] = c.dep.get()
             except HarnessError:
                 buf[sl] = np.nan
@@ -471,7 +516,7 @@ def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag
     k_done = -1
     try:
         for k in range(n + 1):
-            t = t0 + k * dt
+            t = times[k]
             last = k == n
             # every component's outputs at t, as this master transfers them
             if master == "feedthrough":

@@ -19,6 +19,9 @@ pub enum Master {
     GaussSeidel,
     /// Every FMU steps, then the values are exchanged (libcosim, ecos, PyFMI, FMPy-SSP).
     Jacobi,
+    /// Jacobi, and after the exchange every FMU's inputs set again and its outputs read again
+    /// (not transferred): what ecos does after each step.
+    JacobiRereading,
 }
 
 /// `n` consecutive value references from `vr`.
@@ -76,10 +79,22 @@ impl Loop {
     /// As [`Loop::new`], with controller Booleans and plant Reals (parameters or held
     /// inputs such as an external wrench) set in initialization mode.
     pub fn configured(master: Master, h: f64, ctl_bools: &[(u32, bool)], plant_reals: &[(u32, f64)]) -> Loop {
+        Self::configured_all(master, h, ctl_bools, &[], &[], plant_reals)
+    }
+
+    /// As [`Loop::configured`], with controller Reals and plant Booleans too.
+    pub fn configured_all(
+        master: Master,
+        h: f64,
+        ctl_bools: &[(u32, bool)],
+        ctl_reals: &[(u32, f64)],
+        plant_bools: &[(u32, bool)],
+        plant_reals: &[(u32, f64)],
+    ) -> Loop {
         let (p, c) = (fmu_plant::vrs(), fmu_controller::vrs());
         let mut l = Loop {
-            plant: instance::<PlantFmu>(&[], plant_reals),
-            ctl: instance::<ControllerFmu>(ctl_bools, &[]),
+            plant: instance::<PlantFmu>(plant_bools, plant_reals),
+            ctl: instance::<ControllerFmu>(ctl_bools, ctl_reals),
             // the shared interface, by the same declaration on both sides
             p_out: p.state.all(),
             c_in: c.state.all(),
@@ -153,7 +168,7 @@ impl Loop {
                 self.step_plant(t);
                 self.plant_to_controller();
             }
-            Master::Jacobi => {
+            Master::Jacobi | Master::JacobiRereading => {
                 self.step_controller(t);
                 self.step_plant(t);
                 // read both, then set both
@@ -164,6 +179,14 @@ impl Loop {
                 self.plant_to_controller();
                 // SAFETY: as above.
                 unsafe { assert_eq!(api::set_real::<PlantFmu>(self.plant, self.p_in.as_ptr(), self.p_in.len(), self.cmd.as_ptr()), 0) };
+                if self.master == Master::JacobiRereading {
+                    let mut again = vec![0.0; self.c_out.len()];
+                    // SAFETY: as above.
+                    unsafe {
+                        assert_eq!(api::set_real::<ControllerFmu>(self.ctl, self.c_in.as_ptr(), self.c_in.len(), self.state.as_ptr()), 0);
+                        assert!(api::get_real::<ControllerFmu>(self.ctl, self.c_out.as_ptr(), self.c_out.len(), again.as_mut_ptr()) <= 1);
+                    }
+                }
             }
         }
     }

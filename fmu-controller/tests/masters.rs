@@ -142,8 +142,8 @@ fn a_master_that_sets_and_reads_again_after_the_exchange_is_the_jacobi_loop() {
         (c.k_w, 40.0),
     ];
     let gyro = [(p.gyroscope, true)];
-    let cases: [(&str, &[(u32, f64)], &[(u32, bool)], &[(u32, f64)]); 2] =
-        [("unknown wrench", &[], &[], &push), ("lag, gyroscope, robustified law", &robust, &gyro, &lagged)];
+    type Case<'a> = (&'a str, &'a [(u32, f64)], &'a [(u32, bool)], &'a [(u32, f64)]);
+    let cases: [Case; 2] = [("unknown wrench", &[], &[], &push), ("lag, gyroscope, robustified law", &robust, &gyro, &lagged)];
     for (name, ctl_reals, plant_bools, plant_reals) in cases {
         let run = |m| Loop::configured_all(m, H, &[], ctl_reals, plant_bools, plant_reals).run(STEPS);
         let (jac, ecos) = (run(Master::Jacobi), run(Master::JacobiRereading));

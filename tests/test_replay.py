@@ -196,3 +196,30 @@ def test_the_replay_in_headless_chromium(run_dir, series, tmp_path):
     assert blue[y - 12:y + 13, x - 12:x + 13].mean() > 0.3, "no helicopter at its place in the screenshot"
     view = slice(180, 600)  # the 3D view below the HUD and the legend (their colour swatches)
     assert blue[view].sum() > 2000 and green[view].sum() > 200
+
+
+def test_every_scenario_replay_opens_and_plays(tmp_path):
+    """Each scenario's page (a 1.5 s run: the disturbed one flips the helicopter within it),
+    opened from its file alone, gets ready without a console error or a request beyond the
+    file, and plays."""
+    build_fmu("AerialManipulatorPlant")
+    build_fmu("AerialManipulatorController")
+    pages = []
+    for name in scenario.available():
+        cli.run_one(scenario.load(name), tmp_path, cosim.FMU_DIR, make_plots=False, t_end=1.5)
+        pages.append(replay.write(tmp_path / name))
+    try:
+        chromium = browser.Chromium(width=800, height=600)
+    except browser.BrowserUnavailable as e:
+        pytest.fail(f"the browser test needs Chromium: {e}")
+    with chromium as b:
+        for page in pages:
+            p = b.page()
+            p.open(page.as_uri())
+            p.wait_for("window.replay && window.replay.ready === true")
+            t0 = p.evaluate("window.replay.seek(0).t")
+            p.evaluate("window.replay.setSpeed(1); window.replay.play()")
+            p.wait_for(f"window.replay.state().t > {t0} + 0.1", timeout=20)
+            p.evaluate("window.replay.pause()")
+            assert p.errors() == [], page
+            assert set(p.requests()) <= {page.as_uri()}, page

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cosim, metrics, plots, replay, scenario, ssp
+from . import cosim, metrics, plots, replay, scenario, ssp, sweep
 from .fmu import HarnessError
 from .interface import ROOT, SSP_DIR
 
@@ -345,10 +345,13 @@ def main(argv=None):
     b.add_argument("--master", choices=cosim.MASTERS, default="feedthrough")
     b.add_argument("--ssp-dir", default=str(SSP_DIR))
     replay.add_parser(sub)
+    sweep.add_parser(sub)
     args = ap.parse_args(argv)
     try:
         if args.cmd == "view":
             return replay.cmd_view(args)
+        if args.cmd == "sweep":
+            return sweep.cmd(args)
         if args.cmd == "list":
             for n in scenario.available():
                 print(f"{n:18s} {scenario.load(n).description}")

@@ -1,0 +1,141 @@
+"""The native master (tools/master, amfmu.native) against the FMPy harness: the same protocol
+gives the same trajectory, bit for bit, and the same summary; its CLI runs without Python; a
+bad SSP file gets a clear error."""
+import csv
+import json
+import subprocess
+import zipfile
+
+import numpy as np
+import pytest
+
+from amfmu import cli, cosim, interface, native, scenario, ssp
+from amfmu.fmu import HarnessError
+from conftest import build_fmu
+
+T_END = 5.0  # s: the push on the helicopter (4-5 s) and every divergence of `disturbed` (~1 s)
+
+
+@pytest.fixture(scope="module")
+def systems(tmp_path_factory):
+    """Every scenario's SSP file, written from FMUs built here."""
+    for model in interface.COMPONENTS.values():
+        build_fmu(model)
+    assert native.available(), "the native master cannot be built"
+    d = tmp_path_factory.mktemp("ssp")
+    return {name: ssp.scenario_ssp(scenario.load(name), cosim.FMU_DIR, d)[0] for name in scenario.available()}
+
+
+def assert_same(a: cosim.Result, b: cosim.Result):
+    c = native.compare(a, b)
+    assert c["rows"][0] == c["rows"][1], c
+    assert c["bitwise"], c  # 1e-12 would do; the protocols agree to the last bit
+    assert not c["summary_differs"] and not c["result_differs"], c
+
+
+@pytest.mark.parametrize("master", cosim.MASTERS)
+@pytest.mark.parametrize("name", scenario.available())
+def test_native_gives_the_harness_trajectory(systems, name, master):
+    sc = scenario.load(name)
+    a = native.run(sc, master=master, t_end=T_END, ssp_path=systems[name])
+    b = cosim.run(sc, master=master, t_end=T_END, ssp_path=systems[name])
+    assert_same(a, b)
+    assert a.data.shape[1] == len(cosim.COLUMNS)
+    if name == "disturbed":
+        assert a.diverged and a.reason.startswith("end-effector error")
+    else:
+        assert not a.diverged and a.col("t")[-1] == pytest.approx(T_END)
+
+
+@pytest.mark.parametrize("kw", [{"lag": "harness", "master": "jacobi"}, {"strict": True, "master": "gs"}, {"clock": "ns"}],
+                         ids=["harness-lag", "strict", "clock-ns"])
+def test_native_lag_strict_and_clock_as_the_harness(systems, kw):
+    sc = scenario.load("disturbed")
+    path = None if kw.get("lag") else systems["disturbed"]  # the harness's lag needs an SSP without the plant's
+    a = native.run(sc, t_end=2.0, ssp_path=path, **kw)
+    b = cosim.run(sc, t_end=2.0, ssp_path=path, **kw)
+    assert_same(a, b)
+    assert a.diverged
+    if kw.get("strict"):
+        assert "returned WARNING" in a.reason, a.reason
+
+
+def test_native_writes_the_harness_files(systems, tmp_path):
+    """summary.json and timeseries.csv as `amfmu run` writes them (cli.run_one), timing aside."""
+    sc = scenario.load("disturbances")
+    s_fmpy = cli.run_one(sc, tmp_path / "fmpy", cosim.FMU_DIR, make_plots=False, t_end=T_END, master="gs",
+                         ssp_path=systems["disturbances"])
+    res = native.run(sc, t_end=T_END, master="gs", ssp_path=systems["disturbances"])
+    s_native = native.write_outputs(res, sc, tmp_path / "native", make_plots=False)
+
+    def strip(s):
+        return {k: v for k, v in s.items() if k not in native.TIMING_KEYS}
+
+    assert strip(s_native) == strip(s_fmpy)
+    saved = [json.loads((tmp_path / w / sc.name / "summary.json").read_text()) for w in ("native", "fmpy")]
+    assert strip(saved[0]) == strip(saved[1])
+    csv = [(tmp_path / w / sc.name / "timeseries.csv").read_text() for w in ("native", "fmpy")]
+    assert csv[0] == csv[1]
+
+
+def test_the_cli_runs_without_python(systems, tmp_path):
+    """The binary alone: t and every output connector, named in the header, the values in
+    full precision (the FMPy harness's ee.position to the last bit)."""
+    out = tmp_path / "out"
+    p = subprocess.run([str(native.binary()), "run", str(systems["nominal"]), "--master", "jacobi", "--t-end", "1",
+                        "--out", str(out)], capture_output=True, text=True, env={"PATH": "/usr/bin:/bin"})
+    assert p.returncode == 0, p.stderr
+    assert "nominal (jacobi): 1001 rows" in p.stdout
+    lines = (out / "timeseries.csv").read_text().splitlines()
+    header = next(csv.reader(lines[:1]))  # base.R[1,1] and the like are quoted
+    assert header[0] == "t" and "plant.ee.position[1]" in header and "controller.thrust" in header
+    assert "wrench.ee.force[1]" in header and "plant.base.R[1,2]" in header and len(lines) == 1002
+    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    res = cosim.run(scenario.load("nominal"), master="jacobi", t_end=1.0, ssp_path=systems["nominal"])
+    for k in (1, 2, 3):
+        assert np.array_equal(data[:, header.index(f"plant.ee.position[{k}]")], res.col(f"ee[{k}]"))
+    result = json.loads((out / "result.json").read_text())
+    assert result["rows"] == 1001 and not result["diverged"]
+
+
+def test_a_bad_ssp_gets_a_clear_error(systems, tmp_path):
+    exe = str(native.binary())
+
+    def cli_error(path):
+        p = subprocess.run([exe, "run", str(path), "--out", str(tmp_path / "o")], capture_output=True, text=True)
+        assert p.returncode == 2, (p.returncode, p.stdout, p.stderr)  # an error, not a crash
+        assert p.stderr.startswith("error: ") and "panicked" not in p.stderr, p.stderr
+        return p.stderr.strip()[len("error: "):]
+
+    junk = tmp_path / "junk.ssp"
+    junk.write_bytes(b"not a zip")
+    assert "junk.ssp: not an SSP archive" in cli_error(junk)
+    with zipfile.ZipFile(systems["nominal"]) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+
+    def variant(name, text, drop=None):
+        path = tmp_path / name
+        with zipfile.ZipFile(systems["nominal"]) as src, zipfile.ZipFile(path, "w") as dst:
+            for item in src.infolist():
+                if item.filename == "SystemStructure.ssd":
+                    dst.writestr(item, text)
+                elif item.filename != drop:
+                    dst.writestr(item, src.read(item))
+        return path
+
+    assert "SystemStructure.ssd: not well-formed XML" in cli_error(variant("cut.ssp", ssd[: len(ssd) // 2]))
+    nested = ssd.replace("<ssd:Elements>", '<ssd:Elements><ssd:System name="inner"/>', 1)
+    assert "element 'inner' is a System: only a flat system of FMU components is supported" in cli_error(
+        variant("nested.ssp", nested))
+    wrong = ssd.replace('endConnector="thrust"', 'endConnector="thrust.nope"', 1)
+    wrong_ssp = variant("wrong.ssp", wrong)
+    assert "connection plant.thrust.nope: not a Real input of AerialManipulatorPlant.fmu" in cli_error(wrong_ssp)
+    gone = variant("gone.ssp", ssd, drop="resources/WrenchSource.fmu")
+    assert "component 'wrench': no resources/WrenchSource.fmu in the archive" in cli_error(gone)
+    # through the Python entry: a HarnessError with the message, for what the harness's reader accepts too
+    with pytest.raises(HarnessError, match="not a Real input of AerialManipulatorPlant.fmu"):
+        native.run_ssp(wrong_ssp, scenario.load("nominal"), t_end=0.01)
+    with pytest.raises(HarnessError, match="no such SSP file"):
+        native.run_ssp(tmp_path / "missing.ssp", scenario.load("nominal"))
+    with pytest.raises(HarnessError, match="unknown master"):
+        native.run(scenario.load("nominal"), master="euler", ssp_path=systems["nominal"])

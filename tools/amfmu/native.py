@@ -1,0 +1,484 @@
+"""The native master (the Rust crate tools/master, binary `amfmu-master`) as the harness calls
+it: `run` is cosim.run with the co-simulation loop in Rust, and gives the same cosim.Result.
+
+The binary runs the SSP file itself, with the same three protocols as cosim.py and the same
+fmi2 calls in the same order with the same values (tools/master/src/master.rs), so that the same
+protocol gives the FMPy harness's trajectory. What the harness adds to the SSP system it gets
+here as a plan (JSON): the time series' columns as cosim.SOURCES names them (cosim.COLUMNS), the
+reads cosim.EXTRA_READS adds, the reference x_ed (reference.py, computed here, handed over as
+little-endian f64) with the divergence threshold cosim.EE_DIVERGED_M, the controller's
+sampling.lawTime, the plant's jointLimit[k] flags, the controller's limits (read in
+initialization mode) and its order outputs (read after the loop), and the harness's lag when
+`[lag] where = "harness"`. The binary writes the rows (data.f64) and the rest (result.json);
+the Result built from them goes through the same summary and metric code (metrics.py) as the
+FMPy harness's.
+
+The binary is target/release/amfmu-master (AMFMU_MASTER overrides it), built with
+`cargo build --release -p amfmu-master` when it is missing or older than the crate's sources.
+`add_parser(sub)` / `cmd(args)`: the `amfmu native` subcommands (run, bench, compare)."""
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from . import cosim, interface, metrics, reference, scenario, ssp
+from .fmu import HarnessError
+from .interface import ROOT, SSP_DIR
+from .scenario import Scenario, with_lag
+
+CRATE = "amfmu-master"
+CRATE_DIR = ROOT / "tools" / "master"
+BINARY = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release" / CRATE
+# the summary fields that measure the machine, not the run (equal runs differ in these)
+TIMING_KEYS = ("wall_time_s", "time_in_fmus_s", "real_time_factor")
+
+_built: Path | None = None
+
+
+class NativeUnavailable(HarnessError):
+    """The native master cannot be run here (no binary and no cargo to build it)."""
+
+
+def _sources():
+    """What the binary is built from (its dependencies' versions and the build profile included)."""
+    yield from (CRATE_DIR / "Cargo.toml", ROOT / "Cargo.toml", ROOT / "Cargo.lock")
+    yield from (CRATE_DIR / "src").rglob("*.rs")
+
+
+def _stale(binary: Path) -> bool:
+    if not binary.is_file():
+        return True
+    built = binary.stat().st_mtime
+    return any(p.is_file() and p.stat().st_mtime > built for p in _sources())
+
+
+def binary() -> Path:
+    """The amfmu-master binary: $AMFMU_MASTER, or target/release/amfmu-master, built (once per
+    process) when it is missing or older than the crate's sources; NativeUnavailable when it
+    can be neither found nor built."""
+    global _built
+    env = os.environ.get("AMFMU_MASTER")
+    if env:
+        p = Path(env)
+        if not p.is_file():
+            raise NativeUnavailable(f"AMFMU_MASTER={env}: no such file")
+        return p
+    if _built is not None:
+        return _built
+    if _stale(BINARY):
+        cargo = shutil.which("cargo")
+        if cargo is None:
+            if BINARY.is_file():
+                _built = BINARY  # stale, but nothing can rebuild it
+                return _built
+            raise NativeUnavailable(f"{BINARY} is missing and there is no cargo to build it "
+                                    f"(cargo build --release -p {CRATE})")
+        p = subprocess.run([cargo, "build", "--release", "-q", "-p", CRATE], cwd=ROOT, capture_output=True, text=True)
+        if p.returncode != 0 or not BINARY.is_file():
+            tail = "\n".join(p.stderr.strip().splitlines()[-20:])
+            raise NativeUnavailable(f"cargo build --release -p {CRATE} failed:\n{tail}")
+        if _stale(BINARY):
+            os.utime(BINARY)  # cargo found it up to date (a change elsewhere in Cargo.lock): so it is
+    _built = BINARY
+    return _built
+
+
+def available() -> bool:
+    """Whether the native master can run (its binary is there or can be built)."""
+    try:
+        binary()
+        return True
+    except NativeUnavailable:
+        return False
+
+
+def _row_time(t: float) -> float:
+    return float(f"{t:.12g}")  # cosim._row_time: a communication point as the time series writes it
+
+
+def _call(args: list[str]) -> None:
+    p = subprocess.run([str(binary()), *args], capture_output=True, text=True)
+    if p.returncode == 0:
+        return
+    lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
+    errors = [ln[len("error: "):] for ln in lines if ln.startswith("error: ")]
+    if p.returncode == 2 and errors:
+        raise HarnessError(errors[-1])
+    tail = "\n".join(lines[-10:]) or "(no output)"
+    raise HarnessError(f"{CRATE} failed (exit status {p.returncode}): {tail}")
+
+
+def run(scenario: Scenario, fmu_dir=interface.FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False,
+        lag=None, ssp_path=None, clock="kh", time_fmus=True) -> cosim.Result:
+    """cosim.run with the native master: one co-simulation of `scenario`, its SSP system
+    (`ssp_path`, or one written from the scenario to a temporary folder with the FMUs of
+    `fmu_dir`), under `master` (cosim.MASTERS). `lag`, `strict`, `clock` as in cosim.run;
+    `time_fmus`: time every fmi2 call (Result.time_in_fmus; off for benchmarks, 0 then)."""
+    if master not in cosim.MASTERS:
+        raise HarnessError(f"unknown master '{master}' (one of {', '.join(cosim.MASTERS)})")
+    sc = with_lag(scenario, lag)
+    if ssp_path is not None:
+        return run_ssp(ssp_path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=True,
+                       clock=clock, time_fmus=time_fmus)
+    d = Path(tempfile.mkdtemp(prefix="amfmu-native-"))
+    try:
+        path = ssp.write_scenario(sc, d / f"{sc.name}.ssp", fmu_dir)
+        return run_ssp(path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=False,
+                       clock=clock, time_fmus=time_fmus)
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True,
+            clock="kh", time_fmus=True, raw: dict | None = None) -> cosim.Result:
+    """cosim.run_ssp with the native master. `raw`: a dict to fill with the binary's
+    result.json (e.g. its `cpu_time`, the loop's CPU time)."""
+    if master not in cosim.MASTERS:
+        raise HarnessError(f"unknown master '{master}' (one of {', '.join(cosim.MASTERS)})")
+    path = Path(path)
+    if not path.is_file():
+        raise HarnessError(f"{path}: no such SSP file")
+    system = ssp.read_system(path)
+    for role in ("plant", "controller"):
+        if role not in system.components:
+            raise HarnessError(f"{path.name}: no component '{role}' (components: {', '.join(system.components)})")
+    harness_lag = scenario.lag if scenario.lag is not None and scenario.lag.where == "harness" else None
+    if harness_lag is not None:
+        lagged = {k: v for k, v in system.parameters.get("plant", {}).items() if k.startswith(ssp.LAG_PREFIX) and v}
+        if lagged:
+            raise HarnessError(f"{path.name}: the plant lags already ({lagged}): a harness lag would act twice")
+    work = Path(tempfile.mkdtemp(prefix="amfmu-native-"))
+    try:
+        with zipfile.ZipFile(path) as z:
+            fmus = {}
+            for role in ("plant", "controller"):
+                src = system.components[role]
+                try:
+                    fmus[role] = Path(z.extract(src, work / role))
+                except KeyError:
+                    raise HarnessError(f"{path.name}: component '{role}': no {src} in the archive") from None
+        plan, layout = _plan(system, scenario, fmus, harness_lag, t_end, clock, work)
+        (work / "plan.json").write_text(json.dumps(plan))
+        out = work / "out"
+        args = ["run", str(path), "--master", master, "--plan", str(work / "plan.json"), "--out", str(out)]
+        if t_end is not None:
+            args += ["--t-end", repr(float(t_end))]
+        if strict:
+            args.append("--strict")
+        if not time_fmus:
+            args.append("--no-fmu-time")
+        _call(args)
+        r = json.loads((out / "result.json").read_text())
+        if raw is not None:
+            raw.update(r)
+        ncols = len(cosim.COLUMNS)
+        if r["columns"] and len(r["columns"]) != ncols:
+            raise HarnessError(f"{CRATE} wrote {len(r['columns'])} columns, not {ncols}")
+        data = np.fromfile(out / "data.f64", dtype="<f8").reshape(r["rows"], ncols)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    if progress is not None and not r["diverged"]:
+        progress(layout["n"], layout["n"])
+    lim, nt = r["init_reads"][0], layout["n_torque"]
+    limits = {"thrust": (float(lim[0]), float(lim[1])), "torque": [float(x) for x in lim[2:2 + nt]],
+              "tau": [float(x) for x in lim[2 + nt:]]}
+    reals, booleans = r["final_reals"], r["final_booleans"]
+    order = None if reals is None else float(reals[0])
+    predicting = None if booleans is None else bool(booleans[0])
+    warnings = dict(r["warnings"])
+    return cosim.Result(scenario=scenario, data=data, diverged=bool(r["diverged"]), reason=r["reason"],
+                        wall_time=float(r["wall_time"]), time_in_fmus=float(r["time_in_fmus"]),
+                        plant_warnings=list(warnings.get("plant", [])), limits=limits,
+                        joint_limits={j: _row_time(t) for j, t in r["joint_limits"]}, master=master,
+                        law_time_offset=float(r["law_time_offset"]),
+                        controller_order={"predicting": predicting, "order_coefficient": order},
+                        ssp=str(path) if keep else None, lag_where=None if scenario.lag is None else scenario.lag.where)
+
+
+def _plan(system, sc, fmus, harness_lag, t_end, clock, work) -> tuple[dict, dict]:
+    """The plan of a run (see the module's description) and what building the Result needs."""
+    pvars = interface.model_variables(fmus["plant"])
+    cvars = interface.model_variables(fmus["controller"])
+
+    def array(variables, base, fmu):
+        try:
+            return interface.array(variables, base)
+        except KeyError:
+            raise HarnessError(f"{fmu.name} has no variable '{base}[...]'") from None
+
+    joint_flags = array(pvars, "jointLimit", fmus["plant"])
+    lim_torque = array(cvars, "limits.torque", fmus["controller"])
+    lim_tau = array(cvars, "limits.tau", fmus["controller"])
+    t0, dt = system.start_time, system.step
+    t_stop = system.stop_time if t_end is None else t_end
+    n = int(round((t_stop - t0) / dt))
+    if n < 0:
+        raise HarnessError(f"t_end {t_stop} s is before the start time {t0} s")
+    clock_files = {}
+    if clock == "kh":  # t0 + k h and h: the binary's own clock
+        times = t0 + np.arange(n + 1) * dt
+    else:
+        points = getattr(cosim, "communication_points", None)
+        if points is None:
+            raise HarnessError(f"clock '{clock}': this harness has only the clock 'kh'")
+        # one point and one step more than the rows: the Gauss-Seidel master steps its
+        # feedthrough components once more at the last row
+        times, steps = points(clock, t0, dt, n + 1)
+        for name, v in (("times", times), ("steps", steps)):
+            clock_files[name] = str(work / f"{name}.f64")
+            np.ascontiguousarray(v, dtype="<f8").tofile(clock_files[name])
+        times = times[:n + 1]
+    ref_params = reference.parameters(fmus["controller"], {k: v for k, v in system.parameters.get("controller", {}).items()
+                                                           if k.startswith("reference.")})
+    x_ed = reference.x_ed(times, ref_params)
+    xfile = work / "x_ed.f64"
+    np.ascontiguousarray(x_ed, dtype="<f8").tofile(xfile)
+    lag = None
+    if harness_lag is not None:
+        into_plant = {cn.end_connector: cn.start for cn in system.connections if cn.end == "plant"}
+        fed = [cn.end_connector for cn in system.connections if cn.end == "plant" and cn.start == "controller"]
+        for ch in harness_lag.channels:
+            if into_plant.get(ch) != "controller":
+                raise HarnessError(f"lag channel '{ch}' is not a command (one of {', '.join(fed)})")
+        f = cosim.FirstOrderLag(harness_lag.time_constant, dt)
+        lag = {"component": "plant", "inputs": list(harness_lag.channels), "a": f.a, "beta": f.beta}
+    plan = {
+        "columns": [list(cosim.source(c)) for c in cosim.COLUMNS],
+        "extra_reads": [[c, list(names)] for c, names in cosim.EXTRA_READS.items() if c in system.components],
+        "reference": {"component": "plant", "outputs": array(pvars, "ee.position", fmus["plant"]), "file": str(xfile),
+                      "limit": cosim.EE_DIVERGED_M},
+        "law_time": ["controller", "sampling.lawTime"],
+        "joint_flags": {"component": "plant", "names": joint_flags,
+                        "labels": ["q" + name[len("jointLimit"):] for name in joint_flags]},
+        "init_reads": [["controller", ["limits.thrustMin", "limits.thrustMax"] + lim_torque + lim_tau]],
+        "final_reads": {"component": "controller", "reals": ["sampling.orderCoefficient"], "booleans": ["flag.predicting"]},
+        "lag": lag,
+        **clock_files,
+    }
+    return plan, {"n": n, "n_torque": len(lim_torque)}
+
+
+# -------------------------------------------------------------------------- the command line
+
+
+def _shown(path):
+    if path is None:
+        return None
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p)
+
+
+def write_outputs(res: cosim.Result, sc: Scenario, out_root: Path, make_plots=True) -> dict:
+    """out_root/<name>/: timeseries.csv, summary.json (with the checks), the figures, as
+    cli.run_one writes them for the FMPy harness; returns the summary."""
+    from . import plots
+
+    s = metrics.summary(res)
+    s["ssp"] = _shown(res.ssp)
+    s["checks"] = [{"name": n, "limit": lim, "value": v, "passed": ok} for (n, lim, v, ok) in metrics.checks(s, sc.checks)]
+    s["report_only"] = sc.report_only
+    out = Path(out_root) / sc.name
+    out.mkdir(parents=True, exist_ok=True)
+    np.savetxt(out / "timeseries.csv", res.data, delimiter=",", header=",".join(cosim.COLUMNS), comments="", fmt="%.12g")
+    if make_plots:
+        s["figures"] = [p.name for p in plots.figures(res, out)]
+    (out / "summary.json").write_text(json.dumps(s, indent=2))
+    return s
+
+
+# the Result fields compare() checks beyond the time series and the summary
+RESULT_FIELDS = ("diverged", "reason", "plant_warnings", "limits", "joint_limits", "master", "law_time_offset",
+                 "controller_order", "ssp", "lag_where")
+
+
+def compare(a: cosim.Result, b: cosim.Result) -> dict:
+    """How two runs differ: the largest absolute difference over the time series (NaN where
+    both are NaN counts as equal), whether they are bitwise equal, the summary keys whose
+    values differ (the timing keys left out) and the other Result fields that differ
+    (RESULT_FIELDS)."""
+    same_shape = a.data.shape == b.data.shape
+    if same_shape:
+        both_nan = np.isnan(a.data) & np.isnan(b.data)
+        d = np.where(both_nan, 0.0, np.abs(a.data - b.data))
+        max_diff = float(np.max(d)) if d.size else 0.0
+        bitwise = bool(np.array_equal(a.data.view(np.int64), b.data.view(np.int64)))
+    else:
+        max_diff, bitwise = math.inf, False
+    sa, sb = metrics.summary(a), metrics.summary(b)
+    keys = [k for k in sa.keys() | sb.keys() if k not in TIMING_KEYS and sa.get(k) != sb.get(k)]
+    fields = [f for f in RESULT_FIELDS if getattr(a, f) != getattr(b, f)]
+    return {"rows": (a.data.shape[0], b.data.shape[0]), "max_abs_diff": max_diff, "bitwise": bitwise,
+            "summary_differs": sorted(keys), "result_differs": fields}
+
+
+def cmd_run(args) -> int:
+    from .cli import _overrides, fmt, table
+
+    names = scenario.available() if (not args.scenarios or args.scenarios == ["all"]) else args.scenarios
+    scs = [scenario.load(n) for n in names]
+    ctl_over, plant_over = _overrides(args.controller, "controller"), _overrides(args.plant, "plant")
+    summaries = []
+    for sc in scs:
+        lag = args.lag if sc.lag is not None else None
+        sc.controller.update(ctl_over)
+        sc.plant.update(plant_over)
+        overridden = bool(ctl_over or plant_over) or (lag is not None and lag != sc.lag.where)
+        path = None
+        if not overridden:
+            path, written = ssp.scenario_ssp(sc, args.fmu_dir, args.ssp_dir)
+            print(f"  system {_shown(path)} ({'written' if written else 'up to date'})", flush=True)
+        print(f"running {sc.name} natively ({args.master}): {sc.description}", flush=True)
+        res = run(sc, fmu_dir=args.fmu_dir, t_end=args.t_end, master=args.master, strict=args.strict, lag=lag,
+                  ssp_path=path)
+        s = write_outputs(res, sc, Path(args.out), make_plots=not args.no_plots)
+        if s["diverged"]:
+            print(f"  {sc.name} stopped: diverged ({s['divergence']})", flush=True)
+        for c in s["checks"]:
+            if not c["passed"]:
+                print(f"  {sc.name}: check {c['name']} failed: {fmt(c['value'])} > {c['limit']:g}", flush=True)
+        summaries.append(s)
+    print()
+    print(table(summaries, [sc.metrics for sc in scs]))
+    print(f"\nresults in {args.out}/<scenario>/ (timeseries.csv, summary.json, figures)")
+    failed = [s["scenario"] for s in summaries if not s["report_only"] and not all(c["passed"] for c in s["checks"])]
+    return 1 if failed else 0
+
+
+def bench(master="feedthrough", t_end=None, repeat=1, fmu_dir=interface.FMU_DIR, ssp_dir=SSP_DIR, scenario_name="nominal",
+          log=print) -> dict:
+    """The scenario (default nominal, 20 s) under `master`, natively and with the FMPy harness
+    (cosim.run), one after the other in this process, `repeat` times each (the best counts):
+    the loops' wall times, real-time factors and their ratio."""
+    sc = scenario.load(scenario_name)
+    path, _ = ssp.scenario_ssp(sc, fmu_dir, ssp_dir)
+    walls = {"native": [], "fmpy": []}
+    cpu = []  # the native loop's CPU time
+    sim = None
+    for _ in range(repeat):
+        for who in ("native", "fmpy"):
+            if who == "native":
+                raw = {}
+                res = run_ssp(path, sc, master=master, t_end=t_end, time_fmus=False, raw=raw)
+                cpu.append(raw["cpu_time"])
+            else:
+                res = cosim.run(sc, fmu_dir=fmu_dir, master=master, t_end=t_end, ssp_path=path)
+            if res.diverged:
+                raise HarnessError(f"{sc.name} ({who}, {master}) diverged: {res.reason}")
+            sim = float(res.col("t")[-1] - res.col("t")[0])
+            walls[who].append(res.wall_time)
+            rows = len(res.data)
+    out = {"scenario": sc.name, "master": master, "simulated_s": sim, "steps": rows, "repeat": repeat}
+    for who, w in walls.items():
+        best = min(w)
+        out[who] = {"wall_s": best, "us_per_step": 1e6 * best / rows, "real_time_factor": sim / best, "walls_s": w}
+    out["native"]["cpu_s"] = min(cpu)
+    out["native"]["cpu_us_per_step"] = 1e6 * min(cpu) / rows
+    out["ratio"] = out["native"]["real_time_factor"] / out["fmpy"]["real_time_factor"]
+    nat, fmpy = out["native"], out["fmpy"]
+    log(f"{sc.name} {sim:.1f} s ({master}): native {nat['us_per_step']:.2f} us/step, {nat['real_time_factor']:.1f}x real time "
+        f"(CPU time {nat['cpu_us_per_step']:.2f} us/step); FMPy harness {fmpy['us_per_step']:.2f} us/step, "
+        f"{fmpy['real_time_factor']:.1f}x real time; ratio {out['ratio']:.2f}x (best of {repeat})")
+    return out
+
+
+def cmd_bench(args) -> int:
+    masters = cosim.MASTERS if args.master == "all" else [args.master]
+    rows = [bench(m, t_end=args.t_end, repeat=args.repeat, fmu_dir=args.fmu_dir, ssp_dir=args.ssp_dir) for m in masters]
+    if args.json:
+        p = Path(args.json)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(json.dumps({"machine": {"cpus": os.cpu_count(), "load_average": os.getloadavg(),
+                                             "python": sys.version.split()[0]},
+                                 "time": time.strftime("%Y-%m-%dT%H:%M:%S"), "runs": rows}, indent=2))
+        print(f"(written to {_shown(p)})")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    """Every scenario x master, natively and with the FMPy harness: the largest difference of
+    the time series and the summary keys that differ."""
+    names = args.scenarios or scenario.available()
+    bad = 0
+    for name in names:
+        sc = scenario.load(name)
+        path, _ = ssp.scenario_ssp(sc, args.fmu_dir, args.ssp_dir)
+        for master in ([args.master] if args.master != "all" else cosim.MASTERS):
+            a = run(sc, fmu_dir=args.fmu_dir, master=master, t_end=args.t_end, ssp_path=path)
+            b = cosim.run(sc, fmu_dir=args.fmu_dir, master=master, t_end=args.t_end, ssp_path=path)
+            c = compare(a, b)
+            ok = c["max_abs_diff"] <= args.tol and not c["summary_differs"] and not c["result_differs"]
+            bad += not ok
+            state = f"stopped: {a.reason}" if a.diverged else "ran to the end"
+            print(f"{name:18s} {master:12s} rows {c['rows'][0]}/{c['rows'][1]}, max |native - FMPy| {c['max_abs_diff']:.3g}"
+                  f"{' (bitwise equal)' if c['bitwise'] else ''}, summary "
+                  f"{'equal' if not c['summary_differs'] else 'differs in ' + ', '.join(c['summary_differs'])}"
+                  f"{'' if not c['result_differs'] else ', Result differs in ' + ', '.join(c['result_differs'])}; {state}"
+                  f"{'' if ok else '  <-- MISMATCH'}", flush=True)
+    return 1 if bad else 0
+
+
+def add_parser(sub) -> None:
+    """Adds `native` (run, bench, compare) to the `amfmu` subparsers `sub`; `cmd(args)` runs it."""
+    p = sub.add_parser("native", help="the native master (Rust, tools/master): run scenarios, benchmark it against the "
+                                      "FMPy harness, compare the two")
+    ns = p.add_subparsers(dest="native_cmd", required=True)
+    r = ns.add_parser("run", help="run scenarios (default: all) natively and write results/<scenario>/ as `amfmu run` does")
+    r.add_argument("scenarios", nargs="*", help="scenario names or .toml paths, or 'all'")
+    r.add_argument("--out", default=str(ROOT / "results"))
+    r.add_argument("--ssp-dir", default=str(SSP_DIR))
+    r.add_argument("--t-end", type=float, default=None, help="override the horizon, s")
+    r.add_argument("--no-plots", action="store_true")
+    r.add_argument("--master", choices=cosim.MASTERS, default="feedthrough")
+    r.add_argument("--controller", action="append", metavar="NAME=VALUE", help="set a controller parameter (repeatable)")
+    r.add_argument("--plant", action="append", metavar="NAME=VALUE", help="set a plant parameter (repeatable)")
+    r.add_argument("--lag", choices=scenario.LAG_WHERE, default=None, help="who applies a scenario's [lag]")
+    r.add_argument("--strict", action="store_true", help="stop on any status other than fmi2OK")
+    b = ns.add_parser("bench", help="the 20 s nominal scenario natively and with the FMPy harness in this process: "
+                                    "real-time factors and their ratio")
+    b.add_argument("--master", choices=[*cosim.MASTERS, "all"], default="feedthrough")
+    b.add_argument("--t-end", type=float, default=None)
+    b.add_argument("--repeat", type=int, default=1, help="runs of each (the best counts)")
+    b.add_argument("--ssp-dir", default=str(SSP_DIR))
+    b.add_argument("--json", default=None, help="also write the numbers to this file")
+    c = ns.add_parser("compare", help="scenarios x masters natively and with the FMPy harness: largest difference of "
+                                      "the time series, summary keys that differ")
+    c.add_argument("scenarios", nargs="*", help="default: all")
+    c.add_argument("--master", choices=[*cosim.MASTERS, "all"], default="all")
+    c.add_argument("--t-end", type=float, default=None)
+    c.add_argument("--tol", type=float, default=1e-12, help="largest accepted difference (default 1e-12)")
+    c.add_argument("--ssp-dir", default=str(SSP_DIR))
+    p.set_defaults(func=cmd)
+
+
+def cmd(args) -> int:
+    """Runs `amfmu native ...` (add_parser)."""
+    return {"run": cmd_run, "bench": cmd_bench, "compare": cmd_compare}[args.native_cmd](args)
+
+
+def main(argv=None) -> int:
+    """`python -m amfmu.native run|bench|compare ...`: the `amfmu native` subcommands without
+    the amfmu command line (for checkouts whose cli.py does not hook them in)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m amfmu.native", description="the native master: " + __doc__.splitlines()[0])
+    ap.add_argument("--fmu-dir", default=str(interface.FMU_DIR), help="folder with the .fmu files (default target/fmu)")
+    add_parser(ap.add_subparsers(dest="cmd", required=True))
+    args = ap.parse_args(["native", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        return cmd(args)
+    except HarnessError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

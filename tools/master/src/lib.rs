@@ -1,0 +1,15 @@
+//! `amfmu-master`: a native co-simulation master for the project's SSP systems. It reads an
+//! SSP 1.0 archive ([`ssd`]), imports every component's FMU with the `fmi` crate
+//! ([`system`]), and runs it with the harness's three master protocols, call for call as
+//! `tools/amfmu/cosim.py` does ([`master`]), so that the same protocol gives the FMPy
+//! harness's trajectory. The binary (`src/main.rs`) runs a system alone (`run`, `bench`) or
+//! under a plan from the harness (`tools/amfmu/native.py`).
+
+pub mod fmulog;
+pub mod master;
+pub mod output;
+pub mod ssd;
+pub mod system;
+
+pub use master::{run, Master, Options, Outcome, Plan};
+pub use system::System;

@@ -1,0 +1,192 @@
+//! `amfmu-master`: runs an SSP 1.0 system with the harness's master protocols.
+
+use amfmu_master::{output, run, Master, Options, Plan, System};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+const USAGE: &str = "\
+amfmu-master: a native co-simulation master for SSP 1.0 systems of FMI 2.0 co-simulation FMUs
+
+usage:
+  amfmu-master run SSP [--master feedthrough|gs|jacobi] [--t-end T] [--out DIR] [--strict]
+                       [--plan PLAN.json] [--csv] [--no-fmu-time]
+      runs the system once and writes DIR (default ./<ssp name>-<master>/):
+      timeseries.csv (t and every output connector of every component, a header of names) and
+      result.json (divergence, timings, warnings, ...); with --plan (the harness's plan,
+      tools/amfmu/native.py) the plan's columns as data.f64 instead (timeseries.csv too with --csv)
+  amfmu-master bench SSP [--master feedthrough|gs|jacobi|all] [--t-end T] [--repeat N]
+      runs the system N times (default 3) under each master and prints the loop's wall time
+      per communication step and the real-time factor (best of N)
+
+--master  feedthrough (default): each component's outputs read after the inputs they depend on
+          are set, then every FMU steps; gs: FMI 2.0-conforming Gauss-Seidel, the feedthrough
+          components step and are read first; jacobi: every FMU steps, then all connections
+          are exchanged
+--t-end   overrides the SSD's stop time, s
+--strict  any status other than fmi2OK stops the run
+exit status: 0 when the run completed (diverged or not), 2 on an error (message on stderr)";
+
+struct Args {
+    command: String,
+    ssp: PathBuf,
+    masters: Vec<Master>,
+    t_end: Option<f64>,
+    out: Option<PathBuf>,
+    strict: bool,
+    plan: Option<PathBuf>,
+    csv: bool,
+    time_fmus: bool,
+    repeat: usize,
+}
+
+fn parse(argv: &[String]) -> Result<Args, String> {
+    let mut it = argv.iter();
+    let command = it.next().ok_or("no command (run or bench)")?.clone();
+    if command != "run" && command != "bench" {
+        return Err(format!("unknown command '{command}' (run or bench)"));
+    }
+    let mut a = Args {
+        command,
+        ssp: PathBuf::new(),
+        masters: vec![Master::Feedthrough],
+        t_end: None,
+        out: None,
+        strict: false,
+        plan: None,
+        csv: false,
+        time_fmus: true,
+        repeat: 3,
+    };
+    let mut ssp = None;
+    let bench = a.command == "bench";
+    if bench {
+        a.masters = Master::ALL.to_vec();
+    }
+    while let Some(x) = it.next() {
+        let mut value = |name: &str| it.next().cloned().ok_or_else(|| format!("{name} needs a value"));
+        match x.as_str() {
+            "--master" => {
+                let m = value("--master")?;
+                a.masters = if bench && m == "all" { Master::ALL.to_vec() } else { vec![Master::parse(&m)?] };
+            }
+            "--t-end" => {
+                let v = value("--t-end")?;
+                let t: f64 = v.parse().map_err(|_| format!("--t-end {v}: not a number"))?;
+                if !t.is_finite() {
+                    return Err(format!("--t-end {v}: not a finite number"));
+                }
+                a.t_end = Some(t);
+            }
+            "--out" if !bench => a.out = Some(PathBuf::from(value("--out")?)),
+            "--plan" if !bench => a.plan = Some(PathBuf::from(value("--plan")?)),
+            "--strict" => a.strict = true,
+            "--csv" if !bench => a.csv = true,
+            "--no-fmu-time" if !bench => a.time_fmus = false,
+            "--repeat" if bench => {
+                let v = value("--repeat")?;
+                a.repeat = v.parse().ok().filter(|n| *n > 0).ok_or_else(|| format!("--repeat {v}: not a positive integer"))?;
+            }
+            s if s.starts_with('-') => return Err(format!("unknown option {s} for {}", a.command)),
+            s if ssp.is_none() => ssp = Some(PathBuf::from(s)),
+            s => return Err(format!("unexpected argument '{s}'")),
+        }
+    }
+    a.ssp = ssp.ok_or("no SSP file given")?;
+    Ok(a)
+}
+
+fn read_plan(path: &Path) -> Result<Plan, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: not a plan ({e})", path.display()))
+}
+
+fn cmd_run(a: &Args) -> Result<(), String> {
+    let master = a.masters[0];
+    let mut sys = System::load(&a.ssp)?;
+    let plan = match &a.plan {
+        Some(p) => read_plan(p)?,
+        None => Plan::connectors(&sys),
+    };
+    let stem = a.ssp.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}-{}", master.name())));
+    let opt = Options { master, t_end: a.t_end, strict: a.strict, time_fmus: a.time_fmus };
+    let o = run(&mut sys, &plan, &opt)?;
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    if a.plan.is_none() || a.csv {
+        output::csv(&o, &out)?;
+    }
+    if a.plan.is_some() {
+        output::raw(&o, &out)?;
+    }
+    output::result(&o, &out)?;
+    let sim = (o.rows.max(1) - 1) as f64 * o.step;
+    let state = if o.diverged { format!("stopped: {}", o.reason) } else { "completed".into() };
+    println!(
+        "{stem} ({}): {} rows to t = {sim:.3} s in {:.3} s ({:.1} us per step, {:.1}x real time); {state}; written to {}",
+        master.name(),
+        o.rows,
+        o.wall_time,
+        1e6 * o.wall_time / o.rows.max(1) as f64,
+        sim / o.wall_time,
+        out.display()
+    );
+    Ok(())
+}
+
+fn cmd_bench(a: &Args) -> Result<(), String> {
+    let mut sys = System::load(&a.ssp)?;
+    let plan = Plan::connectors(&sys);
+    let stem = a.ssp.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let mut fresh = true;
+    for &master in &a.masters {
+        let opt = Options { master, t_end: a.t_end, strict: a.strict, time_fmus: false };
+        let mut walls = Vec::new();
+        let mut cpus = Vec::new();
+        let mut last = None;
+        for _ in 0..a.repeat {
+            if !fresh {
+                sys.reset()?;
+            }
+            fresh = false;
+            let o = run(&mut sys, &plan, &opt)?;
+            walls.push(o.wall_time);
+            cpus.push(o.cpu_time);
+            last = Some(o);
+        }
+        let o = last.expect("repeat > 0");
+        walls.sort_by(f64::total_cmp);
+        cpus.sort_by(f64::total_cmp);
+        let (best, median, cpu) = (walls[0], walls[walls.len() / 2], cpus[0]);
+        let sim = (o.rows.max(1) - 1) as f64 * o.step;
+        let note = if o.diverged { format!(" (stopped: {})", o.reason) } else { String::new() };
+        let us = |s: f64| 1e6 * s / o.rows as f64;
+        println!(
+            "{stem} {sim:.1} s ({}): {:.2} us per communication step, {:.1}x real time (best of {}; median {:.2} us; \
+             CPU time {:.2} us per step, {:.1}x){note}",
+            master.name(),
+            us(best),
+            sim / best,
+            a.repeat,
+            us(median),
+            us(cpu),
+            sim / cpu
+        );
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    if argv.is_empty() || argv.iter().any(|a| a == "-h" || a == "--help" || a == "help") {
+        println!("{USAGE}");
+        return if argv.is_empty() { ExitCode::from(2) } else { ExitCode::SUCCESS };
+    }
+    let r = parse(&argv).and_then(|a| if a.command == "run" { cmd_run(&a) } else { cmd_bench(&a) });
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -4,7 +4,12 @@
 #    installed into it (package amfmu, pyproject.toml);
 #  - libclang for bindgen (fmi-sys, fmi) from the PyPI `libclang` wheel in that venv, with
 #    gcc's builtin headers, written to .cargo/config.toml so that plain `cargo` works too;
-#  - Debian's libtbb12 for ecospy (apt-get when run as root, else the command to run).
+#  - Debian's libtbb12 for ecospy and chromium for the replay's browser test (apt-get when run
+#    as root, else the command to run);
+#  - with AMFMU_WIN64=1 (tools/test.sh sets it), the win64 cross toolchain and wine from Debian
+#    packages (as root): rustc-web, cargo-web, rust-web-src (std built from source for
+#    x86_64-pc-windows-gnu), gcc-mingw-w64-x86-64 (linker), wine64 (the tests). The packager then
+#    puts binaries/win64 next to binaries/linux64 in every FMU; without it, linux64 only.
 # Needs only a Rust toolchain and Python 3 (>= 3.11: tomllib, libcosimpy) on the machine.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -44,6 +49,40 @@ if ! "$VENV/bin/python" -c 'import ctypes; ctypes.CDLL("libtbb.so.12")' 2>/dev/n
       || echo "setup: could not install libtbb12; ecos will not load (sudo apt-get install libtbb12)" >&2
   else
     echo "setup: libtbb.so.12 is missing, ecos will not load: sudo apt-get install libtbb12" >&2
+  fi
+fi
+# win64 (AMFMU_WIN64=1): the cross toolchain and wine, Debian packages only, installed when
+# missing (about 40 s and 700 MB; apt-get update first only when the package lists lack them)
+if [ "${AMFMU_WIN64:-}" = 1 ]; then
+  WIN64_PKGS="rustc-web cargo-web rust-web-src gcc-mingw-w64-x86-64 wine64"
+  win64_missing=""
+  for win64_pkg in $WIN64_PKGS; do
+    dpkg-query -W -f='${Status}' "$win64_pkg" 2>/dev/null | grep -q "install ok installed" || win64_missing="$win64_missing $win64_pkg"
+  done
+  if [ -n "$win64_missing" ]; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+      echo "setup: installing the win64 cross toolchain (Debian:$win64_missing)" >&2
+      # shellcheck disable=SC2086
+      DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $win64_missing >/dev/null 2>&1 \
+        || { apt-get update -qq >/dev/null 2>&1 \
+             && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $win64_missing >/dev/null 2>&1; } \
+        || { echo "setup: AMFMU_WIN64=1: could not install$win64_missing (apt-get install$win64_missing; AMFMU_WIN64=0: linux64 only)" >&2; exit 1; }
+    else
+      echo "setup: AMFMU_WIN64=1 needs$win64_missing: sudo apt-get install --no-install-recommends$win64_missing (or AMFMU_WIN64=0: linux64 only)" >&2
+      exit 1
+    fi
+  fi
+  unset WIN64_PKGS win64_missing win64_pkg
+fi
+# the replay's browser test (tests/test_replay.py) drives Debian's chromium headless
+if ! command -v chromium >/dev/null; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "setup: installing Debian chromium (the replay's browser test)" >&2
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null 2>&1 \
+      || { apt-get update -qq >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null 2>&1; } \
+      || echo "setup: could not install chromium; tests/test_replay.py will fail (sudo apt-get install chromium)" >&2
+  else
+    echo "setup: chromium is missing, tests/test_replay.py will fail: sudo apt-get install chromium" >&2
   fi
 fi
 CLANG_DIR="$("$VENV/bin/python" -c 'import clang, os; print(os.path.join(os.path.dirname(clang.__file__), "native"))')"

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Runs every test: formatting and lints (rustfmt, clippy, ruff), the Rust workspace (unit,
 # property, Pinocchio and FMI integration tests) and the Python suite under tests/. Sets
-# itself up first (tools/setup.sh).
+# itself up first (tools/setup.sh), with the win64 cross toolchain and wine (AMFMU_WIN64=1 unless
+# set otherwise: every FMU is built for linux64 and win64, and the win64 binaries run under wine).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
+export AMFMU_WIN64="${AMFMU_WIN64:-1}"
 source tools/setup.sh
 echo "== cargo fmt --check, cargo clippy -D warnings =="
 cargo fmt --all -- --check
@@ -15,7 +17,11 @@ echo "== benchmarks, each run once as a test =="
 cargo test --workspace --release --benches
 echo "== ruff =="
 ruff check tools tests
+if [ "$AMFMU_WIN64" = 1 ]; then
+  echo "== win64: every FMU with linux64 + win64 binaries, the closed loop under wine =="
+  python -m pytest -q tests/wine
+fi
 if compgen -G "tests/test_*.py" > /dev/null; then
   echo "== pytest =="
-  python -m pytest -q tests
+  python -m pytest -q tests --ignore=tests/wine
 fi

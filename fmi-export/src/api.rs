@@ -37,36 +37,6 @@ unsafe fn cstr<'a>(p: *const c_char) -> Option<&'a str> {
     }
 }
 
-/// Decodes a `file:` URI (`file:///a/b`, `file:/a/b`, `file://localhost/a/b`) to a path.
-pub fn file_uri_to_path(uri: &str) -> Option<PathBuf> {
-    let rest = uri.strip_prefix("file:")?;
-    let rest = if let Some(r) = rest.strip_prefix("//") {
-        // authority: empty or localhost
-        let slash = r.find('/')?;
-        let host = &r[..slash];
-        if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
-            return None;
-        }
-        &r[slash..]
-    } else {
-        rest
-    };
-    let bytes = rest.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' && i + 2 < bytes.len() {
-            let h = std::str::from_utf8(&bytes[i + 1..i + 3]).ok()?;
-            out.push(u8::from_str_radix(h, 16).ok()?);
-            i += 3;
-        } else {
-            out.push(bytes[i]);
-            i += 1;
-        }
-    }
-    Some(PathBuf::from(String::from_utf8(out).ok()?))
-}
-
 unsafe fn slice<'a, T>(p: *const T, n: usize, func: &str, what: &str) -> Result<&'a [T], String> {
     if n == 0 {
         Ok(&[])
@@ -123,6 +93,36 @@ pub unsafe fn with<M: FmuModel>(c: fmi2Component, func: &str, f: impl FnOnce(&mu
     }
 }
 
+/// `fmuResourceLocation` as [`Context::resources`]: `None` only when the importer gave none
+/// (NULL or empty; the model may then use what it has compiled in, and the log says so).
+/// A location that is given is never dropped: decoded ([`crate::uri`]) when it can be, else
+/// kept as it was given with a warning, so that a model reading a file from it fails naming
+/// that location instead of silently using something else.
+///
+/// # Safety
+/// `loc` is NULL or a NUL-terminated string.
+unsafe fn resources(loc: fmi2String, log: &Logger) -> Option<PathBuf> {
+    if loc.is_null() {
+        log.info("fmi2Instantiate: no fmuResourceLocation given (NULL)");
+        return None;
+    }
+    let raw = CStr::from_ptr(loc).to_string_lossy();
+    if raw.is_empty() {
+        log.info("fmi2Instantiate: no fmuResourceLocation given (empty string)");
+        return None;
+    }
+    match crate::uri::file_uri_to_path(&raw) {
+        Ok(p) => {
+            log.info(&format!("fmi2Instantiate: resources at {} (fmuResourceLocation {raw})", p.display()));
+            Some(p)
+        }
+        Err(e) => {
+            log.warning_logged(&format!("fmi2Instantiate: fmuResourceLocation '{raw}' cannot be read as a local folder: {e}"));
+            Some(PathBuf::from(raw.into_owned()))
+        }
+    }
+}
+
 pub fn get_types_platform() -> fmi2String {
     c"default".as_ptr()
 }
@@ -172,7 +172,7 @@ pub unsafe fn instantiate<M: FmuModel>(
                 return std::ptr::null_mut();
             }
         }
-        let resources = cstr(resource_location).and_then(file_uri_to_path).filter(|p| p.is_dir());
+        let resources = resources(resource_location, &log);
         let ctx = Context { instance_name: name.to_string(), resources };
         match Instance::<M>::new(log, ctx) {
             Ok(inst) => {

@@ -11,6 +11,7 @@ mod export;
 pub mod instance;
 pub mod logger;
 pub mod model;
+pub mod uri;
 pub mod values;
 
 pub use fmi_sys;
@@ -67,19 +68,4 @@ macro_rules! described {
             &statics().0
         }
     };
-}
-
-#[cfg(test)]
-mod tests {
-    use super::api::file_uri_to_path;
-    use std::path::PathBuf;
-
-    #[test]
-    fn file_uris_decode() {
-        assert_eq!(file_uri_to_path("file:///tmp/a%20b/res"), Some(PathBuf::from("/tmp/a b/res")));
-        assert_eq!(file_uri_to_path("file:/tmp/x"), Some(PathBuf::from("/tmp/x")));
-        assert_eq!(file_uri_to_path("file://localhost/tmp/x"), Some(PathBuf::from("/tmp/x")));
-        assert_eq!(file_uri_to_path("file://server/tmp/x"), None);
-        assert_eq!(file_uri_to_path("http://x/y"), None);
-    }
 }

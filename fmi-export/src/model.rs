@@ -9,7 +9,11 @@ use std::path::PathBuf;
 #[derive(Clone, Debug)]
 pub struct Context {
     pub instance_name: String,
-    /// The unpacked `resources/` folder, when the importer gave a `file:` location.
+    /// `fmuResourceLocation` as a path (the unpacked `resources/` folder): `None` only when
+    /// the importer gave no location (NULL or empty). A location that is given is always
+    /// `Some`: the decoded path (`crate::uri`; it may not exist), or the location as given
+    /// when it is not a local `file:` URI (a warning was logged). A model that needs a file
+    /// from it fails naming that path; it never falls back to something compiled in.
     pub resources: Option<PathBuf>,
 }
 

@@ -60,11 +60,41 @@ pub fn add_robot(t: &mut Table) -> RobotVrs {
     RobotVrs { robot_description, armature, gravity }
 }
 
-/// The robot of these parameters; the message names `robotDescription` on failure.
+/// The URDF every FMU ships in its `resources/` folder (a copy of the compiled-in
+/// [`dynamics::BUNDLED_URDF`]).
+pub const BUNDLED_URDF_FILE: &str = "aerial_manipulator.urdf";
+
+/// The robot of these parameters, and where it came from (for the log); the message names
+/// `robotDescription` on failure.
+///
+/// `robotDescription` empty means the URDF bundled in the FMU: `resources/aerial_manipulator.urdf`
+/// of the folder the importer gave (`fmuResourceLocation`, [`fmi_export::Context::resources`]).
+/// When a location was given, that file must be readable: a missing or unreadable file is an
+/// error naming its path, never a fallback. Only when no location was given (NULL or empty:
+/// in-process use, some importers) is the identical compiled-in copy used, and the returned
+/// source says so. A non-empty `robotDescription` is the path of a URDF file.
 pub fn load_robot(v: &Values, r: &RobotVrs, resources: Option<&std::path::Path>) -> Result<(AerialManipulator, String), String> {
     let armature = SVector::<f64, 7>::from_column_slice(v.reals(r.armature, 7));
-    let (mut model, source) = AerialManipulator::from_description(&v.string[r.robot_description as usize], resources, &armature)
-        .map_err(|e| format!("robotDescription: {e}"))?;
+    let description = &v.string[r.robot_description as usize];
+    let (mut model, source) = if !description.is_empty() {
+        AerialManipulator::from_description(description, None, &armature).map_err(|e| format!("robotDescription: {e}"))?
+    } else if let Some(dir) = resources {
+        let path = dir.join(BUNDLED_URDF_FILE);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            format!(
+                "robotDescription is empty (the URDF bundled in the FMU), but {} cannot be read: {e} (fmuResourceLocation names {}: the unpacked FMU's resources folder is expected there)",
+                path.display(),
+                dir.display()
+            )
+        })?;
+        let model = AerialManipulator::from_urdf_str(&text, dynamics::EE_FRAME, &armature)
+            .map_err(|e| format!("robotDescription: the bundled URDF {}: {e}", path.display()))?;
+        (model, path.display().to_string())
+    } else {
+        let model = AerialManipulator::from_urdf_str(dynamics::BUNDLED_URDF, dynamics::EE_FRAME, &armature)
+            .map_err(|e| format!("robotDescription: the compiled-in URDF: {e}"))?;
+        (model, format!("the compiled-in copy of {BUNDLED_URDF_FILE} (no fmuResourceLocation was given)"))
+    };
     model.gravity = v.real[r.gravity as usize];
     Ok((model, source))
 }

@@ -1,16 +1,61 @@
-//! `fmu-packager [ModelIdentifier ...]`: builds the named FMUs (default: all) into target/fmu/.
+//! `fmu-packager [--platforms linux64,win64] [ModelIdentifier ...]`: builds the named FMUs
+//! (default: all) into target/fmu/, each with a binary per platform: linux64 always, win64
+//! when its cross toolchain is found or requested (`AMFMU_WIN64=1`, `AMFMU_PLATFORMS`; see
+//! `fmu_packager::Platforms::from_env`). `--list` prints the known model identifiers.
+
+use fmu_packager::{Platforms, FMUS};
+
+fn usage() {
+    println!(
+        "usage: fmu-packager [--platforms linux64[,win64]] [ModelIdentifier ...]\n       fmu-packager --list\n\
+         platforms: linux64 always; win64 when its cross toolchain is found, or as asked by\n\
+         --platforms, AMFMU_PLATFORMS=linux64,win64, AMFMU_WIN64=1 (required) / AMFMU_WIN64=0 (skip)\nknown:"
+    );
+    for s in FMUS {
+        println!("  {} (crate {})", s.model_identifier, s.package);
+    }
+}
+
+fn mb(bytes: u64) -> String {
+    format!("{:.1} MB", bytes as f64 / 1e6)
+}
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
     if args.iter().any(|a| a == "-h" || a == "--help") {
-        println!("usage: fmu-packager [ModelIdentifier ...]\nknown:");
-        for s in fmu_packager::FMUS {
-            println!("  {} (crate {})", s.model_identifier, s.package);
+        usage();
+        return;
+    }
+    if args.iter().any(|a| a == "--list") {
+        for s in FMUS {
+            println!("{}", s.model_identifier);
         }
         return;
     }
+    let mut list = None;
+    while let Some(i) = args.iter().position(|a| a == "--platforms" || a.starts_with("--platforms=")) {
+        let a = args.remove(i);
+        list = Some(match a.strip_prefix("--platforms=") {
+            Some(v) => v.to_string(),
+            None if i < args.len() => args.remove(i),
+            None => {
+                eprintln!("fmu-packager: --platforms needs a list (linux64,win64)");
+                std::process::exit(2);
+            }
+        });
+    }
+    let platforms = match list.as_deref().map_or_else(Platforms::from_env, Platforms::from_list) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("fmu-packager: {e}");
+            std::process::exit(2);
+        }
+    };
+    if let Some(note) = &platforms.note {
+        eprintln!("fmu-packager: {note}");
+    }
     let specs: Vec<&fmu_packager::FmuSpec> = if args.is_empty() {
-        fmu_packager::FMUS.iter().collect()
+        FMUS.iter().collect()
     } else {
         match args.iter().map(|a| fmu_packager::spec(a).ok_or(a)).collect::<Result<Vec<_>, _>>() {
             Ok(s) => s,
@@ -27,8 +72,13 @@ fn main() {
         .unwrap_or_else(|| std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs() as i64).unwrap_or(0));
     let date = Some(rfc3339(secs));
     for s in specs {
-        match fmu_packager::package(s, date.as_deref()) {
-            Ok(p) => println!("{}", p.display()),
+        match fmu_packager::package_for(s, date.as_deref(), &platforms) {
+            Ok(p) => {
+                println!("{}", p.path.display());
+                let size = std::fs::metadata(&p.path).map(|m| m.len()).unwrap_or(0);
+                let bins: Vec<String> = p.binaries.iter().map(|(pl, n)| format!("{} {}", pl.name(), mb(*n))).collect();
+                eprintln!("fmu-packager: {}.fmu {} (binaries: {})", s.model_identifier, mb(size), bins.join(", "));
+            }
             Err(e) => {
                 eprintln!("fmu-packager: {}: {e}", s.model_identifier);
                 std::process::exit(1);

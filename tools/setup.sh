@@ -61,6 +61,17 @@ if [ "${AMFMU_WIN64:-}" = 1 ]; then
   done
   if [ -n "$win64_missing" ]; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+      # the package lists first when they lack the packages (a fresh machine); then make sure
+      # apt would remove nothing (rustc-web conflicts with Debian's rustc); stale lists (a
+      # failed download) are updated once
+      # shellcheck disable=SC2086
+      apt-get install -s -qq --no-install-recommends $win64_missing >/dev/null 2>&1 || apt-get update -qq >/dev/null 2>&1 || true
+      # shellcheck disable=SC2086
+      win64_removes="$(apt-get install -s --no-install-recommends $win64_missing 2>/dev/null | awk '/^Remv /{printf " %s", $2}')"
+      if [ -n "$win64_removes" ]; then
+        echo "setup: AMFMU_WIN64=1: installing$win64_missing would remove$win64_removes; not done (install them yourself, or AMFMU_WIN64=0: linux64 only)" >&2
+        exit 1
+      fi
       echo "setup: installing the win64 cross toolchain (Debian:$win64_missing)" >&2
       # shellcheck disable=SC2086
       DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $win64_missing >/dev/null 2>&1 \
@@ -72,7 +83,7 @@ if [ "${AMFMU_WIN64:-}" = 1 ]; then
       exit 1
     fi
   fi
-  unset WIN64_PKGS win64_missing win64_pkg
+  unset WIN64_PKGS win64_missing win64_pkg win64_removes
 fi
 # the replay's browser test (tests/test_replay.py) drives Debian's chromium headless
 if ! command -v chromium >/dev/null; then

@@ -19,7 +19,7 @@ echo "== ruff =="
 ruff check tools tests
 if [ "$AMFMU_WIN64" = 1 ]; then
   echo "== win64: every FMU with linux64 + win64 binaries, the closed loop under wine =="
-  python -m pytest -q tests/wine
+  python -m pytest -q -s tests/wine  # -s: the FMU sizes and the largest linux64/win64 difference
 fi
 if compgen -G "tests/test_*.py" > /dev/null; then
   echo "== pytest =="

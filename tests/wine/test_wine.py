@@ -268,7 +268,7 @@ def test_closed_loop_win64_under_wine_equals_linux64(loops):
     worst = int(np.argmax(rel))
     k = int(np.argmax(np.abs(a[:, worst] - b[:, worst])))
     print(f"\nwin64 vs linux64 over {STEPS} steps, {len(names)} outputs: max relative difference {rel[worst]:.3e} "
-          f"({names[worst]}, t = {k * H:.3f} s, linux {a[k, worst]!r}, win64 {b[k, worst]!r}); "
+          f"({names[worst]}, t = {k * H:.3f} s, linux64 {float(a[k, worst])!r}, win64 {float(b[k, worst])!r}); "
           f"{int((rel == 0).sum())} outputs bit-identical")
     assert rel[worst] <= TOLERANCE, f"{names[worst]} differs by {rel[worst]:.3e} relative (t = {k * H:.3f} s)"
 

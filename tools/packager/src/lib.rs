@@ -163,7 +163,11 @@ impl Win64Toolchain {
                 let own_cargo = std::env::var_os("CARGO").map(PathBuf::from).or_else(|| which("cargo"));
                 let own_rustc = std::env::var_os("RUSTC").map(PathBuf::from).or_else(|| which("rustc"));
                 match (own_cargo, own_rustc) {
-                    (Some(c), Some(r)) if has_std(&r) => (c, r, false),
+                    (Some(c), Some(r)) if has_std(&r) => {
+                        // the toolchain's own rustc, not a rustup proxy that could pick another
+                        let real = output_of(&r, &["--print", "sysroot"]).map(|s| Path::new(&s).join("bin/rustc")).filter(|p| p.is_file());
+                        (c, real.unwrap_or(r), false)
+                    }
                     _ => {
                         let (c, r) = (PathBuf::from("/usr/bin/cargo"), PathBuf::from("/usr/bin/rustc"));
                         if !(c.is_file() && r.is_file() && has_src(&r)) {
@@ -171,6 +175,7 @@ impl Win64Toolchain {
                                 "no Rust for {WIN64_TARGET}: neither the build's rustc has its std nor /usr/bin/rustc, /usr/bin/cargo and the std sources (Debian: rustc-web cargo-web rust-web-src) are installed"
                             ));
                         }
+                        Self::check_src_version(&r)?;
                         (c, r, true)
                     }
                 }
@@ -197,6 +202,27 @@ impl Win64Toolchain {
             return Err(format!("{} reports no include directories", gcc.display()));
         }
         Ok(Win64Toolchain { cargo, rustc, build_std, gcc, ar, strip, include_dirs })
+    }
+
+    /// Debian keeps the std sources in `/usr/src/rustc-<version>`: they must be the
+    /// compiler's own version (`rust-web-src` and `rustc-web` of the same release).
+    fn check_src_version(rustc: &Path) -> Result<(), String> {
+        let (Some(sysroot), Some(version)) = (output_of(rustc, &["--print", "sysroot"]), output_of(rustc, &["--version"])) else {
+            return Ok(());
+        };
+        let Ok(src) = Path::new(&sysroot).join("lib/rustlib/src/rust").canonicalize() else {
+            return Ok(());
+        };
+        let src_version = src.file_name().and_then(|n| n.to_str()).and_then(|n| n.strip_prefix("rustc-"));
+        let own = version.split_whitespace().nth(1).unwrap_or("");
+        match src_version {
+            Some(v) if !own.is_empty() && v != own => Err(format!(
+                "the std sources in {} are {v}, {} is {own} (install rust-web-src of the same version as rustc-web)",
+                src.display(),
+                rustc.display()
+            )),
+            _ => Ok(()),
+        }
     }
 
     /// The cargo target directory of the win64 builds (its own: another compiler).

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cosim, metrics, plots, replay, scenario, ssp, sweep
+from . import cosim, metrics, native, plots, replay, scenario, ssp, sweep
 from .fmu import HarnessError
 from .interface import ROOT, SSP_DIR
 
@@ -346,8 +346,11 @@ def main(argv=None):
     b.add_argument("--ssp-dir", default=str(SSP_DIR))
     replay.add_parser(sub)
     sweep.add_parser(sub)
+    native.add_parser(sub)
     args = ap.parse_args(argv)
     try:
+        if args.cmd == "native":
+            return native.cmd(args)
         if args.cmd == "view":
             return replay.cmd_view(args)
         if args.cmd == "sweep":

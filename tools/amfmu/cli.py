@@ -47,11 +47,18 @@ def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None, master="feedthro
                         ssp_path=ssp_path)
     finally:
         close()
+    return write_results(res, sc, out_root, make_plots)
+
+
+def write_results(res, sc, out_root, make_plots=True):
+    """out_root/<name>/ of a run `res` of scenario `sc` (any master: cosim.run, native.run):
+    timeseries.csv, summary.json (with the checks), the figures and the replay; returns the
+    summary."""
     s = metrics.summary(res)
     s["ssp"] = _shown(res.ssp)
     s["checks"] = [{"name": n, "limit": lim, "value": v, "passed": ok} for (n, lim, v, ok) in metrics.checks(s, sc.checks)]
     s["report_only"] = sc.report_only
-    out = out_root / sc.name
+    out = Path(out_root) / sc.name
     out.mkdir(parents=True, exist_ok=True)
     np.savetxt(out / "timeseries.csv", res.data, delimiter=",", header=",".join(cosim.COLUMNS), comments="", fmt="%.12g")
     if make_plots:

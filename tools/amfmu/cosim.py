@@ -276,14 +276,10 @@ def communication_points(clock: str, t0: float, dt: float, n: int) -> tuple[np.n
     raise HarnessError(f"unknown clock '{clock}' (one of {', '.join(CLOCKS)})")
 
 
-def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True,
-            clock="kh") -> Result:
-    """Runs the SSP archive `path` (the system of `scenario`, which gives the metric windows,
-    checks and, with `[lag] where = "harness"`, the harness's lag). `keep`: the archive stays
-    (Result.ssp names it)."""
-    if master not in MASTERS:
-        raise HarnessError(f"unknown master '{master}' (one of {', '.join(MASTERS)})")
-    path = Path(path)
+def read_run_system(path: Path, scenario: Scenario):
+    """The SSD of the SSP archive `path`, checked for a run of `scenario` (a plant and a
+    controller; no harness lag on a plant that lags already), and the harness's lag (None
+    unless the scenario has `[lag] where = "harness"`)."""
     system = ssp.read_system(path)
     for role in ("plant", "controller"):
         if role not in system.components:
@@ -293,6 +289,18 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
         lagged = {k: v for k, v in system.parameters.get("plant", {}).items() if k.startswith(ssp.LAG_PREFIX) and v}
         if lagged:
             raise HarnessError(f"{path.name}: the plant lags already ({lagged}): a harness lag would act twice")
+    return system, harness_lag
+
+
+def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True,
+            clock="kh") -> Result:
+    """Runs the SSP archive `path` (the system of `scenario`, which gives the metric windows,
+    checks and, with `[lag] where = "harness"`, the harness's lag). `keep`: the archive stays
+    (Result.ssp names it)."""
+    if master not in MASTERS:
+        raise HarnessError(f"unknown master '{master}' (one of {', '.join(MASTERS)})")
+    path = Path(path)
+    system, harness_lag = read_run_system(path, scenario)
     unpacked = Path(tempfile.mkdtemp(prefix="amfmu-ssp-"))
     comps: dict[str, _Component] = {}
     try:

@@ -147,15 +147,7 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
     path = Path(path)
     if not path.is_file():
         raise HarnessError(f"{path}: no such SSP file")
-    system = ssp.read_system(path)
-    for role in ("plant", "controller"):
-        if role not in system.components:
-            raise HarnessError(f"{path.name}: no component '{role}' (components: {', '.join(system.components)})")
-    harness_lag = scenario.lag if scenario.lag is not None and scenario.lag.where == "harness" else None
-    if harness_lag is not None:
-        lagged = {k: v for k, v in system.parameters.get("plant", {}).items() if k.startswith(ssp.LAG_PREFIX) and v}
-        if lagged:
-            raise HarnessError(f"{path.name}: the plant lags already ({lagged}): a harness lag would act twice")
+    system, harness_lag = cosim.read_run_system(path, scenario)
     work = Path(tempfile.mkdtemp(prefix="amfmu-native-"))
     try:
         with zipfile.ZipFile(path) as z:
@@ -278,21 +270,11 @@ def _shown(path):
 
 
 def write_outputs(res: cosim.Result, sc: Scenario, out_root: Path, make_plots=True) -> dict:
-    """out_root/<name>/: timeseries.csv, summary.json (with the checks), the figures, as
-    cli.run_one writes them for the FMPy harness; returns the summary."""
-    from . import plots
+    """out_root/<name>/ as `amfmu run` writes it for the FMPy harness (cli.write_results);
+    returns the summary."""
+    from . import cli
 
-    s = metrics.summary(res)
-    s["ssp"] = _shown(res.ssp)
-    s["checks"] = [{"name": n, "limit": lim, "value": v, "passed": ok} for (n, lim, v, ok) in metrics.checks(s, sc.checks)]
-    s["report_only"] = sc.report_only
-    out = Path(out_root) / sc.name
-    out.mkdir(parents=True, exist_ok=True)
-    np.savetxt(out / "timeseries.csv", res.data, delimiter=",", header=",".join(cosim.COLUMNS), comments="", fmt="%.12g")
-    if make_plots:
-        s["figures"] = [p.name for p in plots.figures(res, out)]
-    (out / "summary.json").write_text(json.dumps(s, indent=2))
-    return s
+    return cli.write_results(res, sc, out_root, make_plots)
 
 
 # the Result fields compare() checks beyond the time series and the summary

@@ -139,3 +139,69 @@ def test_a_bad_ssp_gets_a_clear_error(systems, tmp_path):
         native.run_ssp(tmp_path / "missing.ssp", scenario.load("nominal"))
     with pytest.raises(HarnessError, match="unknown master"):
         native.run(scenario.load("nominal"), master="euler", ssp_path=systems["nominal"])
+
+
+@pytest.mark.parametrize("master", ["feedthrough", "jacobi"])
+def test_the_server_runs_as_a_process_of_its_own_does(systems, master, tmp_path):
+    """`amfmu-master serve` (native.Server, what a sweep's worker keeps): runs one after the
+    other, each the one-off process's run to the last bit, with the FMUs imported once; a
+    rebuilt FMU (other bytes under the same name) is imported anew; an error is the run's
+    error and the server goes on; a killed server is started again at the next run."""
+    sc = scenario.load("disturbances")
+    one_off = native.run(sc, master=master, t_end=2.0, ssp_path=systems["disturbances"])
+    with native.Server() as srv:
+        for _ in range(2):
+            assert_same(native.run(sc, master=master, t_end=2.0, ssp_path=systems["disturbances"], server=srv), one_off)
+        # a system of other FMU bytes: the controller with another default (a "rebuild")
+        other = tmp_path / "other.ssp"
+        with zipfile.ZipFile(systems["disturbances"]) as src, zipfile.ZipFile(other, "w") as dst:
+            for item in src.infolist():
+                data = src.read(item)
+                if item.filename.endswith(f"{interface.CONTROLLER}.fmu"):
+                    data = data + b"\0"  # other bytes, the same FMU (a zip reader skips trailing data)
+                dst.writestr(item, data)
+        c = native.compare(native.run(sc, master=master, t_end=2.0, ssp_path=other, server=srv), one_off)
+        assert c["bitwise"] and c["summary_differs"] == c["result_differs"] == ["ssp"], c  # the file's name only
+        with pytest.raises(HarnessError, match="no such SSP file"):
+            native.run_ssp(tmp_path / "missing.ssp", sc, server=srv)
+        with pytest.raises(HarnessError, match="unknown option --bogus"):
+            srv.call(["run", str(systems["nominal"]), "--bogus"])
+        runs = srv.runs
+        srv._proc.kill()
+        srv._proc.wait()
+        assert_same(native.run(sc, master=master, t_end=2.0, ssp_path=systems["disturbances"], server=srv), one_off)
+        assert srv.runs == runs + 1
+
+
+def test_the_server_answers_every_line(systems):
+    """The serve protocol itself: one JSON answer per request line, errors named, the end of
+    the input ends it with status 0."""
+    reqs = [json.dumps(["run", str(systems["nominal"]), "--t-end", "0.01", "--out", "/dev/null/x"]), "not json",
+            json.dumps(["bench", str(systems["nominal"])]), "", json.dumps(["run", "/nonexistent.ssp"])]
+    p = subprocess.run([str(native.binary()), "serve"], input="\n".join(reqs) + "\n", capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 0, p.stderr
+    answers = [json.loads(ln) for ln in p.stdout.splitlines()]
+    assert len(answers) == 4 and not any(a["ok"] for a in answers), answers
+    assert "/dev/null/x" in answers[0]["error"]
+    assert "a request is a JSON array of strings" in answers[1]["error"]
+    assert answers[2]["error"] == "serve runs only 'run', not 'bench'"
+    assert "/nonexistent.ssp" in answers[3]["error"]
+
+
+@pytest.mark.parametrize("name", ["disturbances", "disturbed"])
+def test_summary_columns_give_the_full_summary(systems, name):
+    """columns="summary" (a sweep's runs) logs only metrics.summary_columns(): the same
+    summary as the full time series, the logged columns bit for bit, the others NaN."""
+    from amfmu import metrics
+
+    sc = scenario.load(name)
+    full = native.run(sc, t_end=T_END, ssp_path=systems[name])
+    part = native.run(sc, t_end=T_END, ssp_path=systems[name], columns="summary")
+    keep = [cosim.COL[c] for c in metrics.summary_columns()]
+    assert np.array_equal(part.data[:, keep], full.data[:, keep])
+    rest = [i for i in range(len(cosim.COLUMNS)) if i not in keep]
+    assert rest and np.isnan(part.data[:, rest]).all()
+    assert native.compare(part, full)["summary_differs"] == []
+    with pytest.raises(HarnessError, match="'all' or 'summary'"):
+        native.run(sc, t_end=0.01, ssp_path=systems[name], columns="some")

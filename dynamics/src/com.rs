@@ -6,13 +6,10 @@ use crate::model::{BodyRef, Model};
 use crate::spatial::{ang, lin, Mat3, Vec3};
 use nalgebra::SMatrix;
 
-/// Fills `com`, `com_velocity`, `jcom`, `djcom` (needs forward_kinematics).
-///
-/// Column `k` of `J_g` is `(m_k S_k,lin − h_k × S_k,ang)/m` with `m_k`, `h_k = Σ m_i c_i` the
-/// mass and first moment of the subtree moved by `k`; `J̇_g` differentiates that exactly.
-pub fn center_of_mass<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mut Data<N, NV>) {
-    let m = model.total_mass;
-    // subtree mass, first moment and its rate
+/// Subtree masses, first moments `h = Σ m_i c_i` and their rates, per joint, and the
+/// whole robot's first moment and rate (needs forward_kinematics; `dj` is not used).
+#[inline(always)]
+fn first_moments<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &Data<N, NV>) -> ([f64; N], [Vec3; N], [Vec3; N], Vec3, Vec3) {
     let mut ms = [0.0; N];
     let mut hs = [Vec3::zeros(); N];
     let mut hds = [Vec3::zeros(); N];
@@ -42,6 +39,24 @@ pub fn center_of_mass<const N: usize, const NV: usize>(model: &Model<N, NV>, dat
             }
         }
     }
+    (ms, hs, hds, hb, hdb)
+}
+
+/// Fills `com` and `com_velocity` only (needs forward_kinematics, with or without
+/// derivatives): what a plant reports, without the Jacobians of [`center_of_mass`].
+pub fn center_of_mass_position_velocity<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mut Data<N, NV>) {
+    let (_, _, _, hb, hdb) = first_moments(model, data);
+    data.com = hb / model.total_mass;
+    data.com_velocity = hdb / model.total_mass;
+}
+
+/// Fills `com`, `com_velocity`, `jcom`, `djcom` (needs forward_kinematics).
+///
+/// Column `k` of `J_g` is `(m_k S_k,lin − h_k × S_k,ang)/m` with `m_k`, `h_k = Σ m_i c_i` the
+/// mass and first moment of the subtree moved by `k`; `J̇_g` differentiates that exactly.
+pub fn center_of_mass<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &mut Data<N, NV>) {
+    let m = model.total_mass;
+    let (ms, hs, hds, hb, hdb) = first_moments(model, data);
     data.com = hb / m;
     data.com_velocity = hdb / m;
     let mut col = |k: usize, mk: f64, h: &Vec3, hd: &Vec3| {

@@ -29,7 +29,7 @@ pub mod state;
 pub mod urdf;
 
 pub use aba::{aba, aba_after_kinematics, BodyForce};
-pub use com::{center_of_mass, com_body, ComBody};
+pub use com::{center_of_mass, center_of_mass_position_velocity, com_body, ComBody};
 pub use coriolis::coriolis;
 pub use crba::crba;
 pub use data::Data;

@@ -251,3 +251,22 @@ fn bad_descriptions_are_refused_with_the_culprit_named() {
     let e = AerialManipulator::from_urdf_str(BUNDLED_URDF, "ee", &bad_arm).unwrap_err();
     assert!(e.to_string().contains("lwr_a4"), "{e}");
 }
+
+/// The plant's light CoM (no Jacobians, kinematics without derivatives) is the CoM and its
+/// velocity of the full algorithm, `ẋ_g = J_g v`, bit for bit against the full one.
+#[test]
+fn light_center_of_mass_equals_full_one() {
+    let model = model();
+    let (mut full, mut light) = (AerialManipulatorData::new(&model), AerialManipulatorData::new(&model));
+    let mut rng = Rng::new(11);
+    for _ in 0..100 {
+        let x = random_state(&model, &mut rng);
+        forward_kinematics(&model, &mut full, &x);
+        center_of_mass(&model, &mut full);
+        kinematics::forward_kinematics_no_derivatives(&model, &mut light, &x);
+        center_of_mass_position_velocity(&model, &mut light);
+        assert_eq!(full.com, light.com);
+        assert_eq!(full.com_velocity, light.com_velocity);
+        assert!((full.jcom * x.v - light.com_velocity).norm() < 1e-13 * (1.0 + light.com_velocity.norm()));
+    }
+}

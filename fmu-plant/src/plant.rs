@@ -242,8 +242,8 @@ impl Plant {
     /// Derived outputs of the current state.
     pub fn outputs(&mut self) -> Outputs {
         let (model, data) = (&self.model, &mut *self.data);
-        forward_kinematics(model, data, &self.x);
-        center_of_mass(model, data);
+        dynamics::kinematics::forward_kinematics_no_derivatives(model, data, &self.x);
+        center_of_mass_position_velocity(model, data);
         let fr = &model.frames[model.ee];
         let (rk, pk) = dynamics::kinematics::body_placement(data, fr.body);
         Outputs {
@@ -258,8 +258,8 @@ impl Plant {
     /// Linear momentum and angular momentum about the CoM, world frame (rotor spin excluded).
     pub fn momenta(&mut self) -> (Vec3, Vec3) {
         let (model, data) = (&self.model, &mut *self.data);
-        forward_kinematics(model, data, &self.x);
-        center_of_mass(model, data);
+        dynamics::kinematics::forward_kinematics_no_derivatives(model, data, &self.x);
+        center_of_mass_position_velocity(model, data);
         let mut hm = data.y_base * data.ov_base;
         for jx in 0..7 {
             hm += data.y[jx] * data.ov[jx];

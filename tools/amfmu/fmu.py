@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from fmpy import calloc, extract, free, read_model_description
+from fmpy import calloc, extract, free
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -75,7 +75,7 @@ class Fmu:
         if not path.is_file():
             raise HarnessError(f"FMU not found: {path} (build it with tools/main.sh or 'cargo run --release -p fmu-packager')")
         self.path = path
-        self.md = read_model_description(str(path))
+        self.md = interface.model_description(path)
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.dir = extract(str(path))
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,

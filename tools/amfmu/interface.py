@@ -8,7 +8,10 @@ then take the connections from the SSD. `array` gives the elements of a structur
 (`q[1]`..`q[7]`, `base.R[1,1]`..) by its base name, so that callers name vectors, not their
 elements."""
 
+import os
 import re
+import threading
+from collections import OrderedDict
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -24,11 +27,37 @@ COMPONENTS = {"plant": PLANT, "controller": CONTROLLER, "wrench": WRENCH}
 _ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\d+(?:,\d+)*)\]$")
 
 
-def model_variables(fmu_path) -> dict:
-    """name -> fmpy ScalarVariable of an FMU, in modelDescription order."""
+_MD_CACHE: "OrderedDict[tuple, object]" = OrderedDict()
+_MD_LOCK = threading.Lock()
+MD_CACHE_SIZE = 16
+
+
+def model_description(fmu_path):
+    """fmpy's ModelDescription of an FMU (archive or folder), read once per file version:
+    cached by the resolved path, modification time and size (a rebuilt FMU is read again),
+    the MD_CACHE_SIZE most recent. Shared: callers must not modify it."""
     from fmpy import read_model_description
 
-    return {v.name: v for v in read_model_description(str(fmu_path)).modelVariables}
+    p = Path(fmu_path).resolve()
+    st = os.stat(p / "modelDescription.xml" if p.is_dir() else p)
+    key = (str(p), st.st_mtime_ns, st.st_size)
+    with _MD_LOCK:
+        md = _MD_CACHE.get(key)
+        if md is not None:
+            _MD_CACHE.move_to_end(key)
+            return md
+    md = read_model_description(str(p))
+    with _MD_LOCK:
+        _MD_CACHE[key] = md
+        while len(_MD_CACHE) > MD_CACHE_SIZE:
+            _MD_CACHE.popitem(last=False)
+    return md
+
+
+def model_variables(fmu_path) -> dict:
+    """name -> fmpy ScalarVariable of an FMU, in modelDescription order (a new dict of the
+    cached model_description's variables)."""
+    return {v.name: v for v in model_description(fmu_path).modelVariables}
 
 
 def _is(v, causality):

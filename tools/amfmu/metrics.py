@@ -16,6 +16,11 @@ from .scenario import Metrics
 
 SATURATION_FROM = 1.0  # s: saturated_fraction_after_1s, ..._outside_windows
 RECOVERED_FROM = 13.0  # s: ee_position_error_after_13s_max_m
+# the time series' columns (cosim.COLUMNS) summary() reads, by name or vector prefix: a run
+# that logs only these (amfmu.native's columns="summary", what a sweep's runs log) has the
+# same summary (tests/test_native.py checks it)
+SUMMARY_PREFIXES = ("t", "ee_err", "ee_angle_err", "com_err", "eR", "thrust_cmd", "torque_cmd", "tau_cmd", "thrust_raw",
+                    "torque_raw", "tau_raw", "j3_cond")
 
 
 def outside(t, windows) -> np.ndarray:
@@ -112,6 +117,12 @@ def summary(res: Result) -> dict:
 
 def _cols(prefix):
     return [i for c, i in COL.items() if c == prefix or c.startswith(prefix + "[")]
+
+
+def summary_columns() -> list[str]:
+    """The names of the columns summary() reads (SUMMARY_PREFIXES), in cosim.COLUMNS order."""
+    keep = {i for p in SUMMARY_PREFIXES for i in _cols(p)}
+    return [c for c, i in COL.items() if i in keep]
 
 
 def checks(s: dict, criteria: dict) -> list:

@@ -17,6 +17,7 @@ The binary is target/release/amfmu-master (AMFMU_MASTER overrides it), built wit
 `cargo build --release -p amfmu-master` when it is missing or older than the crate's sources.
 `add_parser(sub)` / `cmd(args)`: the `amfmu native` subcommands (run, bench, compare)."""
 
+import atexit
 import json
 import math
 import os
@@ -24,8 +25,10 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import zipfile
+from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
@@ -105,6 +108,86 @@ def _row_time(t: float) -> float:
     return float(f"{t:.12g}")  # cosim._row_time: a communication point as the time series writes it
 
 
+class Server:
+    """A long-lived `amfmu-master serve` process that runs `run`s one after another: no
+    process start, FMU unpacking or library loading per run (the binary caches the FMU
+    imports by their bytes). A sweep's worker keeps one (shared_server). `call(args)` runs
+    one `run` with the arguments `args` (without the binary) and raises HarnessError with the
+    binary's message when it fails, as a one-off process would; a server that died is
+    started again at the next call. Thread-safe (one run at a time)."""
+
+    def __init__(self, path=None):
+        self.path = Path(path) if path is not None else binary()
+        self._proc = None
+        self._stderr = None
+        self._lock = threading.Lock()
+        self.runs = 0
+        self.cpu_s = 0.0  # the server's CPU time over every request so far (loading, runs, writing)
+
+    def _start(self):
+        self._stderr = tempfile.TemporaryFile()
+        self._proc = subprocess.Popen([str(self.path), "serve"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                      stderr=self._stderr, text=True, bufsize=1)
+
+    def _died(self) -> str:
+        rc = self._proc.wait()
+        self._stderr.seek(0)
+        tail = "\n".join(self._stderr.read().decode(errors="replace").strip().splitlines()[-10:]) or "(no output)"
+        self._proc = None
+        return f"{CRATE} serve exited (status {rc}) during a run: {tail}"
+
+    def call(self, args: list[str]) -> str:
+        with self._lock:
+            if self._proc is None or self._proc.poll() is not None:
+                self._start()
+            try:
+                self._proc.stdin.write(json.dumps(["run", *args[1:]] if args[:1] == ["run"] else args) + "\n")
+                self._proc.stdin.flush()
+                line = self._proc.stdout.readline()
+            except (BrokenPipeError, OSError):
+                line = ""
+            if not line:
+                raise HarnessError(self._died())
+            self.runs += 1
+            r = json.loads(line)
+            self.cpu_s += float(r.get("cpu_s") or 0.0)
+        if not r["ok"]:
+            raise HarnessError(r["error"])
+        return r["message"]
+
+    def close(self):
+        with self._lock:
+            p, self._proc = self._proc, None
+            if p is None:
+                return
+            try:
+                p.stdin.close()
+                p.wait(timeout=10)
+            except (OSError, subprocess.TimeoutExpired):
+                p.kill()
+                p.wait()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+_shared: Server | None = None
+_shared_lock = threading.Lock()
+
+
+def shared_server() -> Server:
+    """This process's Server (started at its first run, closed when the process exits)."""
+    global _shared
+    with _shared_lock:
+        if _shared is None:
+            _shared = Server()
+            atexit.register(_shared.close)
+        return _shared
+
+
 def _call(args: list[str]) -> None:
     p = subprocess.run([str(binary()), *args], capture_output=True, text=True)
     if p.returncode == 0:
@@ -118,32 +201,64 @@ def _call(args: list[str]) -> None:
 
 
 def run(scenario: Scenario, fmu_dir=interface.FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False,
-        lag=None, ssp_path=None, clock="kh", time_fmus=True) -> cosim.Result:
+        lag=None, ssp_path=None, clock="kh", time_fmus=True, server: Server | None = None,
+        columns: str = "all") -> cosim.Result:
     """cosim.run with the native master: one co-simulation of `scenario`, its SSP system
     (`ssp_path`, or one written from the scenario to a temporary folder with the FMUs of
     `fmu_dir`), under `master` (cosim.MASTERS). `lag`, `strict`, `clock` as in cosim.run;
-    `time_fmus`: time every fmi2 call (Result.time_in_fmus; off for benchmarks, 0 then)."""
+    `time_fmus`: time every fmi2 call (Result.time_in_fmus; off for benchmarks, 0 then);
+    `server`: run it in that Server (None: in a process of its own); `columns`: "all" (the
+    time series of cosim.COLUMNS) or "summary" (only the columns metrics.summary reads,
+    metrics.summary_columns(), logged; the others are NaN: what a sweep's run needs)."""
     if master not in cosim.MASTERS:
         raise HarnessError(f"unknown master '{master}' (one of {', '.join(cosim.MASTERS)})")
     sc = with_lag(scenario, lag)
     if ssp_path is not None:
         return run_ssp(ssp_path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=True,
-                       clock=clock, time_fmus=time_fmus)
+                       clock=clock, time_fmus=time_fmus, server=server, columns=columns)
     d = Path(tempfile.mkdtemp(prefix="amfmu-native-"))
     try:
         path = ssp.write_scenario(sc, d / f"{sc.name}.ssp", fmu_dir)
         return run_ssp(path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=False,
-                       clock=clock, time_fmus=time_fmus)
+                       clock=clock, time_fmus=time_fmus, server=server, columns=columns)
     finally:
         shutil.rmtree(d, ignore_errors=True)
 
 
+_ARCHIVE_MDS: "OrderedDict[tuple, object]" = OrderedDict()
+_ARCHIVE_MDS_LOCK = threading.Lock()
+
+
+def _archive_model_description(z: zipfile.ZipFile, ssp_name: str, role: str, src: str, work: Path):
+    """The ModelDescription of the FMU `src` inside the SSP archive `z`: read once per FMU
+    version (cached by its name, CRC-32 and size in the archive), extracted to `work` only
+    when it is not cached yet."""
+    try:
+        info = z.getinfo(src)
+    except KeyError:
+        raise HarnessError(f"{ssp_name}: component '{role}': no {src} in the archive") from None
+    key = (src, info.CRC, info.file_size)
+    with _ARCHIVE_MDS_LOCK:
+        md = _ARCHIVE_MDS.get(key)
+    if md is None:
+        md = interface.model_description(z.extract(src, work / role))
+        with _ARCHIVE_MDS_LOCK:
+            _ARCHIVE_MDS[key] = md
+            while len(_ARCHIVE_MDS) > interface.MD_CACHE_SIZE:
+                _ARCHIVE_MDS.popitem(last=False)
+    return md
+
+
 def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True,
-            clock="kh", time_fmus=True, raw: dict | None = None) -> cosim.Result:
+            clock="kh", time_fmus=True, raw: dict | None = None, server: Server | None = None,
+            columns: str = "all") -> cosim.Result:
     """cosim.run_ssp with the native master. `raw`: a dict to fill with the binary's
-    result.json (e.g. its `cpu_time`, the loop's CPU time)."""
+    result.json (e.g. its `cpu_time`, the loop's CPU time); `server`, `columns`: as in run."""
     if master not in cosim.MASTERS:
         raise HarnessError(f"unknown master '{master}' (one of {', '.join(cosim.MASTERS)})")
+    if columns not in ("all", "summary"):
+        raise HarnessError(f"columns '{columns}': 'all' or 'summary'")
+    logged = list(cosim.COLUMNS) if columns == "all" else metrics.summary_columns()
     path = Path(path)
     if not path.is_file():
         raise HarnessError(f"{path}: no such SSP file")
@@ -151,14 +266,9 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
     work = Path(tempfile.mkdtemp(prefix="amfmu-native-"))
     try:
         with zipfile.ZipFile(path) as z:
-            fmus = {}
-            for role in ("plant", "controller"):
-                src = system.components[role]
-                try:
-                    fmus[role] = Path(z.extract(src, work / role))
-                except KeyError:
-                    raise HarnessError(f"{path.name}: component '{role}': no {src} in the archive") from None
-        plan, layout = _plan(system, scenario, fmus, harness_lag, t_end, clock, work)
+            mds = {role: _archive_model_description(z, path.name, role, system.components[role], work)
+                   for role in ("plant", "controller")}
+        plan, layout = _plan(system, scenario, mds, harness_lag, t_end, clock, work, logged)
         (work / "plan.json").write_text(json.dumps(plan))
         out = work / "out"
         args = ["run", str(path), "--master", master, "--plan", str(work / "plan.json"), "--out", str(out)]
@@ -168,14 +278,21 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
             args.append("--strict")
         if not time_fmus:
             args.append("--no-fmu-time")
-        _call(args)
+        if server is not None:
+            server.call(["run", *args[1:]])
+        else:
+            _call(args)
         r = json.loads((out / "result.json").read_text())
         if raw is not None:
             raw.update(r)
-        ncols = len(cosim.COLUMNS)
+        ncols = len(logged)
         if r["columns"] and len(r["columns"]) != ncols:
             raise HarnessError(f"{CRATE} wrote {len(r['columns'])} columns, not {ncols}")
         data = np.fromfile(out / "data.f64", dtype="<f8").reshape(r["rows"], ncols)
+        if columns != "all":
+            full = np.full((r["rows"], len(cosim.COLUMNS)), np.nan)
+            full[:, [cosim.COL[c] for c in logged]] = data
+            data = full
     finally:
         shutil.rmtree(work, ignore_errors=True)
     if progress is not None and not r["diverged"]:
@@ -196,20 +313,22 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
                         ssp=str(path) if keep else None, lag_where=None if scenario.lag is None else scenario.lag.where)
 
 
-def _plan(system, sc, fmus, harness_lag, t_end, clock, work) -> tuple[dict, dict]:
-    """The plan of a run (see the module's description) and what building the Result needs."""
-    pvars = interface.model_variables(fmus["plant"])
-    cvars = interface.model_variables(fmus["controller"])
+def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS) -> tuple[dict, dict]:
+    """The plan of a run (see the module's description) and what building the Result needs.
+    `mds`: the plant's and the controller's ModelDescription; `logged`: the columns."""
+    pvars = [v.name for v in mds["plant"].modelVariables]
+    cvars = [v.name for v in mds["controller"].modelVariables]
+    files = {role: system.components[role].rsplit("/", 1)[-1] for role in mds}
 
-    def array(variables, base, fmu):
+    def array(variables, base, role):
         try:
             return interface.array(variables, base)
         except KeyError:
-            raise HarnessError(f"{fmu.name} has no variable '{base}[...]'") from None
+            raise HarnessError(f"{files[role]} has no variable '{base}[...]'") from None
 
-    joint_flags = array(pvars, "jointLimit", fmus["plant"])
-    lim_torque = array(cvars, "limits.torque", fmus["controller"])
-    lim_tau = array(cvars, "limits.tau", fmus["controller"])
+    joint_flags = array(pvars, "jointLimit", "plant")
+    lim_torque = array(cvars, "limits.torque", "controller")
+    lim_tau = array(cvars, "limits.tau", "controller")
     t0, dt = system.start_time, system.step
     t_stop = system.stop_time if t_end is None else t_end
     n = int(round((t_stop - t0) / dt))
@@ -229,7 +348,7 @@ def _plan(system, sc, fmus, harness_lag, t_end, clock, work) -> tuple[dict, dict
             clock_files[name] = str(work / f"{name}.f64")
             np.ascontiguousarray(v, dtype="<f8").tofile(clock_files[name])
         times = times[:n + 1]
-    ref_params = reference.parameters(fmus["controller"], {k: v for k, v in system.parameters.get("controller", {}).items()
+    ref_params = reference.parameters(mds["controller"], {k: v for k, v in system.parameters.get("controller", {}).items()
                                                            if k.startswith("reference.")})
     x_ed = reference.x_ed(times, ref_params)
     xfile = work / "x_ed.f64"
@@ -244,9 +363,9 @@ def _plan(system, sc, fmus, harness_lag, t_end, clock, work) -> tuple[dict, dict
         f = cosim.FirstOrderLag(harness_lag.time_constant, dt)
         lag = {"component": "plant", "inputs": list(harness_lag.channels), "a": f.a, "beta": f.beta}
     plan = {
-        "columns": [list(cosim.source(c)) for c in cosim.COLUMNS],
+        "columns": [list(cosim.source(c)) for c in logged],
         "extra_reads": [[c, list(names)] for c, names in cosim.EXTRA_READS.items() if c in system.components],
-        "reference": {"component": "plant", "outputs": array(pvars, "ee.position", fmus["plant"]), "file": str(xfile),
+        "reference": {"component": "plant", "outputs": array(pvars, "ee.position", "plant"), "file": str(xfile),
                       "limit": cosim.EE_DIVERGED_M},
         "law_time": ["controller", "sampling.lawTime"],
         "joint_flags": {"component": "plant", "names": joint_flags,

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .interface import CONTROLLER, FMU_DIR
+from .interface import CONTROLLER, FMU_DIR, model_description
 
 CONTROLLER_FMU = FMU_DIR / f"{CONTROLLER}.fmu"
 
@@ -22,11 +22,13 @@ NAMES = ["reference.center[1]", "reference.center[2]", "reference.center[3]", "r
 
 
 def parameters(controller_fmu=CONTROLLER_FMU, overrides=None) -> dict:
-    """Every `reference.*` parameter of the controller FMU with its start value (float),
-    updated with `overrides` (names must be `reference.*` parameters of the FMU)."""
-    from fmpy import read_model_description
-
-    md = read_model_description(str(controller_fmu))
+    """Every `reference.*` parameter of the controller FMU (a path, or its fmpy
+    ModelDescription) with its start value (float), updated with `overrides` (names must be
+    `reference.*` parameters of the FMU)."""
+    if hasattr(controller_fmu, "modelVariables"):
+        md, controller_fmu = controller_fmu, f"{controller_fmu.coSimulation.modelIdentifier}.fmu"
+    else:
+        md = model_description(controller_fmu)
     params = {v.name: float(v.start) for v in md.modelVariables
               if v.name.startswith("reference.") and v.causality == "parameter" and v.type == "Real"}
     missing = [n for n in NAMES if n not in params]

@@ -78,7 +78,6 @@ import copy
 import dataclasses
 import hashlib
 import importlib.util
-import inspect
 import json
 import math
 import os
@@ -590,6 +589,7 @@ def run_task(task: Task, fmus: dict | None = None) -> dict:
     row's `error` (a deterministic failure, kept); anything else raises (the run is lost, and
     retried by a re-run)."""
     t0, c0 = time.perf_counter(), _cpu()
+    server_c0 = _server_cpu()
     out = {"run_id": task.run_id, "worker": f"{os.uname().nodename}:{os.getpid()}", "error": None, "summary": None,
            "engine": None, "fmu_digest": None}
     tmp = Path(tempfile.mkdtemp(prefix="amfmu-sweep-"))
@@ -608,8 +608,10 @@ def run_task(task: Task, fmus: dict | None = None) -> dict:
             path = ssp.write_scenario(sc, tmp / "system.ssp", fmu_dir)
             if engine == "native":
                 nat = _native()
-                kw = {"time_fmus": False} if "time_fmus" in inspect.signature(nat.run).parameters else {}
-                res = nat.run(sc, fmu_dir=fmu_dir, master=task.master, ssp_path=path, **kw)
+                # in this process's long-lived native master: no process start, FMU unpacking
+                # or library loading per run
+                res = nat.run(sc, fmu_dir=fmu_dir, master=task.master, ssp_path=path, time_fmus=False,
+                              server=nat.shared_server(), columns="summary")
             else:
                 res = cosim.run(sc, fmu_dir=fmu_dir, master=task.master, ssp_path=path)
             s = summary_of(res, sc)
@@ -620,13 +622,21 @@ def run_task(task: Task, fmus: dict | None = None) -> dict:
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     out["task_wall_s"] = time.perf_counter() - t0
-    out["task_cpu_s"] = _cpu() - c0  # this process and its children (the native master): the cost without contention
+    # this process, its finished children and this process's native server: the cost without contention
+    out["task_cpu_s"] = _cpu() - c0 + _server_cpu() - server_c0
     return out
 
 
 def _cpu() -> float:
     t = os.times()
     return t.user + t.system + t.children_user + t.children_system
+
+
+def _server_cpu() -> float:
+    """The CPU time this process's native server (amfmu.native.shared_server) has reported."""
+    nat = sys.modules.get(f"{__package__}.native")
+    srv = getattr(nat, "_shared", None) if nat is not None else None
+    return srv.cpu_s if srv is not None else 0.0
 
 
 def noop(x):

@@ -12,4 +12,4 @@ pub mod ssd;
 pub mod system;
 
 pub use master::{run, Master, Options, Outcome, Plan};
-pub use system::System;
+pub use system::{ImportCache, System};

@@ -1,6 +1,7 @@
 //! `amfmu-master`: runs an SSP 1.0 system with the harness's master protocols.
 
-use amfmu_master::{output, run, Master, Options, Plan, System};
+use amfmu_master::{output, run, ImportCache, Master, Options, Plan, System};
+use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -14,6 +15,13 @@ usage:
       timeseries.csv (t and every output connector of every component, a header of names) and
       result.json (divergence, timings, warnings, ...); with --plan (the harness's plan,
       tools/amfmu/native.py) the plan's columns as data.f64 instead (timeseries.csv too with --csv)
+  amfmu-master serve
+      runs one `run` per line of standard input, the line a JSON array of run's arguments
+      (['run', SSP, '--plan', ...] in JSON); answers each with one JSON line on standard
+      output, {'ok': true, 'message': ...} or {'ok': false, 'error': ...} with the request's
+      'cpu_s' and 'wall_s', until the input ends. The
+      FMUs are unpacked and loaded once, for every run of the same FMU archive (a sweep's
+      worker: no process start, unpacking or library loading per run)
   amfmu-master bench SSP [--master feedthrough|gs|jacobi|all] [--t-end T] [--repeat N]
       runs the system N times (default 3) under each master and prints the loop's wall time
       per communication step and the real-time factor (best of N)
@@ -43,7 +51,7 @@ fn parse(argv: &[String]) -> Result<Args, String> {
     let mut it = argv.iter();
     let command = it.next().ok_or("no command (run or bench)")?.clone();
     if command != "run" && command != "bench" {
-        return Err(format!("unknown command '{command}' (run or bench)"));
+        return Err(format!("unknown command '{command}' (run, serve or bench)"));
     }
     let mut a = Args {
         command,
@@ -100,9 +108,9 @@ fn read_plan(path: &Path) -> Result<Plan, String> {
     serde_json::from_str(&text).map_err(|e| format!("{}: not a plan ({e})", path.display()))
 }
 
-fn cmd_run(a: &Args) -> Result<(), String> {
+fn cmd_run(a: &Args, cache: &mut ImportCache) -> Result<String, String> {
     let master = a.masters[0];
-    let mut sys = System::load(&a.ssp)?;
+    let mut sys = System::load_cached(&a.ssp, cache)?;
     let plan = match &a.plan {
         Some(p) => read_plan(p)?,
         None => Plan::connectors(&sys),
@@ -121,7 +129,7 @@ fn cmd_run(a: &Args) -> Result<(), String> {
     output::result(&o, &out)?;
     let sim = (o.rows.max(1) - 1) as f64 * o.step;
     let state = if o.diverged { format!("stopped: {}", o.reason) } else { "completed".into() };
-    println!(
+    Ok(format!(
         "{stem} ({}): {} rows to t = {sim:.3} s in {:.3} s ({:.1} us per step, {:.1}x real time); {state}; written to {}",
         master.name(),
         o.rows,
@@ -129,7 +137,49 @@ fn cmd_run(a: &Args) -> Result<(), String> {
         1e6 * o.wall_time / o.rows.max(1) as f64,
         sim / o.wall_time,
         out.display()
-    );
+    ))
+}
+
+/// One answer line of `serve`, with the request's CPU time (the whole process's: loading,
+/// the run, writing) and wall time.
+fn answer(r: Result<String, String>, cpu_s: f64, wall_s: f64) -> String {
+    let v = match r {
+        Ok(m) => serde_json::json!({"ok": true, "message": m, "cpu_s": cpu_s, "wall_s": wall_s}),
+        Err(e) => serde_json::json!({"ok": false, "error": e, "cpu_s": cpu_s, "wall_s": wall_s}),
+    };
+    v.to_string()
+}
+
+/// One request line of `serve`: a JSON array of `run`'s arguments.
+fn serve_one(line: &str, cache: &mut ImportCache) -> Result<String, String> {
+    let argv: Vec<String> = serde_json::from_str(line).map_err(|e| format!("a request is a JSON array of strings ({e})"))?;
+    let a = parse(&argv)?;
+    if a.command != "run" {
+        return Err(format!("serve runs only 'run', not '{}'", a.command));
+    }
+    // a panic (a bug) in one run is that run's error, not the server's end
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cmd_run(&a, cache)))
+        .unwrap_or_else(|p| Err(format!("the run panicked: {}", panic_text(&p))))
+}
+
+fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
+    p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_else(|| "(no message)".into())
+}
+
+fn cmd_serve() -> Result<(), String> {
+    let mut cache = ImportCache::new();
+    let stdin = std::io::stdin();
+    let mut out = std::io::stdout().lock();
+    for line in stdin.lock().lines() {
+        let line = line.map_err(|e| format!("standard input: {e}"))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let (c0, t0) = (amfmu_master::master::process_cpu_time(), std::time::Instant::now());
+        let r = serve_one(&line, &mut cache);
+        let reply = answer(r, amfmu_master::master::process_cpu_time() - c0, t0.elapsed().as_secs_f64());
+        writeln!(out, "{reply}").and_then(|_| out.flush()).map_err(|e| format!("standard output: {e}"))?;
+    }
     Ok(())
 }
 
@@ -181,7 +231,18 @@ fn main() -> ExitCode {
         println!("{USAGE}");
         return if argv.is_empty() { ExitCode::from(2) } else { ExitCode::SUCCESS };
     }
-    let r = parse(&argv).and_then(|a| if a.command == "run" { cmd_run(&a) } else { cmd_bench(&a) });
+    let r = if argv[0] == "serve" {
+        if argv.len() > 1 {
+            Err(format!("serve takes no arguments (got '{}')", argv[1]))
+        } else {
+            cmd_serve()
+        }
+    } else {
+        parse(&argv).and_then(|a| match a.command.as_str() {
+            "run" => cmd_run(&a, &mut ImportCache::new()).map(|m| println!("{m}")),
+            _ => cmd_bench(&a),
+        })
+    };
     match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

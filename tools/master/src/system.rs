@@ -18,6 +18,7 @@ use std::collections::HashMap;
 use std::ffi::CString;
 use std::io::{Cursor, Read};
 use std::path::Path;
+use std::rc::Rc;
 
 /// The type of a variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -107,25 +108,55 @@ fn output_dependencies(xml: &str) -> Result<HashMap<String, Option<Vec<String>>>
     Ok(out)
 }
 
-/// One component: its instance and its import (which owns the unpacked FMU; dropped after
-/// the instance), its variables, and what it logged.
-pub struct Component {
-    pub name: String,
-    /// The FMU's file name (`AerialManipulatorPlant.fmu`): how messages name it.
-    pub fmu: String,
-    pub model_identifier: String,
-    pub variables: HashMap<String, Variable>,
-    /// Variable names in modelDescription order.
-    pub order: Vec<String>,
-    pub instance: InstanceCS,
-    _import: Fmi2Import,
-    /// (status, message) of every warning and error it logged.
-    pub log: Vec<(u8, String)>,
+/// What an FMU import gives every instance of it: the import (which owns the unpacked FMU
+/// and its loaded library), its variables and their dependencies.
+struct Imported {
+    import: Fmi2Import,
+    model_identifier: String,
+    variables: HashMap<String, Variable>,
+    order: Vec<String>,
 }
 
-impl Component {
-    fn load(name: &str, source: &str, fmu: Vec<u8>) -> Result<Component, String> {
-        let file = source.rsplit('/').next().unwrap_or(source).to_string();
+/// FMUs imported once and instantiated again for every system loaded with the cache (the
+/// `serve` command's runs): keyed by the FMU archive's bytes, compared whole (so a rebuilt
+/// FMU is imported anew under the same name), at most [`ImportCache::CAPACITY`] imports (the
+/// oldest is dropped, its folder removed, once no instance uses it).
+#[derive(Default)]
+pub struct ImportCache {
+    entries: Vec<(Vec<u8>, Rc<Imported>)>,
+}
+
+impl ImportCache {
+    pub const CAPACITY: usize = 8;
+
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// How many imports it holds.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    fn get(&mut self, file: &str, fmu: Vec<u8>) -> Result<Rc<Imported>, String> {
+        if let Some((_, i)) = self.entries.iter().find(|(bytes, _)| *bytes == fmu) {
+            return Ok(i.clone());
+        }
+        let imported = Rc::new(Imported::new(file, fmu.clone())?);
+        if self.entries.len() >= Self::CAPACITY {
+            self.entries.remove(0);
+        }
+        self.entries.push((fmu, imported.clone()));
+        Ok(imported)
+    }
+}
+
+impl Imported {
+    fn new(file: &str, fmu: Vec<u8>) -> Result<Imported, String> {
         let md_xml = {
             let mut zip = zip::ZipArchive::new(Cursor::new(&fmu)).map_err(|e| format!("{file}: not an FMU (not a zip file: {e})"))?;
             let mut xml = String::new();
@@ -135,8 +166,8 @@ impl Component {
                 .map_err(fail(format!("{file}: modelDescription.xml")))?;
             xml
         };
-        let mut deps = output_dependencies(&md_xml).map_err(fail(&file))?;
-        let import: Fmi2Import = fmi::import::new(Cursor::new(fmu)).map_err(fail(&file))?;
+        let mut deps = output_dependencies(&md_xml).map_err(fail(file))?;
+        let import: Fmi2Import = fmi::import::new(Cursor::new(fmu)).map_err(fail(file))?;
         let md = import.model_description();
         let cs = md.co_simulation.as_ref().ok_or(format!("{file}: not a co-simulation FMU"))?;
         let model_identifier = cs.model_identifier.clone();
@@ -153,7 +184,31 @@ impl Component {
             variables.insert(v.name.clone(), Variable { vr: v.value_reference, kind, causality: v.causality.clone(), start, depends_on });
             order.push(v.name.clone());
         }
-        let instance = match import.instantiate_cs(name, false, false) {
+        Ok(Imported { import, model_identifier, variables, order })
+    }
+}
+
+/// One component: its instance and its import (which owns the unpacked FMU; dropped after
+/// the instance), its variables, and what it logged.
+pub struct Component {
+    pub name: String,
+    /// The FMU's file name (`AerialManipulatorPlant.fmu`): how messages name it.
+    pub fmu: String,
+    pub model_identifier: String,
+    pub variables: HashMap<String, Variable>,
+    /// Variable names in modelDescription order.
+    pub order: Vec<String>,
+    pub instance: InstanceCS,
+    _import: Rc<Imported>,
+    /// (status, message) of every warning and error it logged.
+    pub log: Vec<(u8, String)>,
+}
+
+impl Component {
+    fn load(name: &str, source: &str, fmu: Vec<u8>, cache: &mut ImportCache) -> Result<Component, String> {
+        let file = source.rsplit('/').next().unwrap_or(source).to_string();
+        let imported = cache.get(&file, fmu)?;
+        let instance = match imported.import.instantiate_cs(name, false, false) {
             Ok(i) => i,
             Err(_) => {
                 let logged = fmulog::take();
@@ -161,7 +216,16 @@ impl Component {
                 return Err(format!("{file}: fmi2Instantiate failed: {}", last.map_or("(no message)", |m| m.text.as_str())));
             }
         };
-        Ok(Component { name: name.to_string(), fmu: file, model_identifier, variables, order, instance, _import: import, log: Vec::new() })
+        Ok(Component {
+            name: name.to_string(),
+            fmu: file,
+            model_identifier: imported.model_identifier.clone(),
+            variables: imported.variables.clone(),
+            order: imported.order.clone(),
+            instance,
+            _import: imported,
+            log: Vec::new(),
+        })
     }
 
     /// The variable `name`, or an error naming the FMU.
@@ -221,6 +285,12 @@ pub struct System {
 impl System {
     /// Loads the SSP archive `ssp` (see the module's description).
     pub fn load(ssp: &Path) -> Result<System, String> {
+        Self::load_cached(ssp, &mut ImportCache::new())
+    }
+
+    /// [`System::load`] with the FMUs imported through `cache` (once for every FMU the
+    /// cache has seen): what another run of a system of the same FMUs needs.
+    pub fn load_cached(ssp: &Path, cache: &mut ImportCache) -> Result<System, String> {
         fmulog::install();
         let _ = fmulog::take(); // whatever an earlier system on this thread left
         let structure = SystemStructure::read(ssp)?;
@@ -234,7 +304,7 @@ impl System {
                 .map_err(|_| format!("{shown}: component '{}': no {} in the archive", c.name, c.source))?
                 .read_to_end(&mut bytes)
                 .map_err(fail(&c.source))?;
-            let comp = Component::load(&c.name, &c.source, bytes)?;
+            let comp = Component::load(&c.name, &c.source, bytes, cache)?;
             system.components.push(comp);
             system.collect_log();
             system.prepare(system.components.len() - 1)?;

@@ -6,7 +6,7 @@
 //! protocol's trajectory is compared bit for bit with the same protocol written out here by
 //! hand on the lag's closed form; then the errors a bad system gets, and the CLI.
 
-use amfmu_master::{run, Master, Options, Plan, System};
+use amfmu_master::{run, ImportCache, Master, Options, Plan, System};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -179,6 +179,54 @@ fn every_protocol_gives_its_trajectory_bit_for_bit() {
         assert!(again.data.iter().zip(&o.data).all(|(a, b)| a.to_bits() == b.to_bits()), "{master:?} after reset");
         assert_eq!(again.time_in_fmus, 0.0);
     }
+}
+
+#[test]
+fn systems_loaded_through_a_cache_import_each_fmu_once() {
+    // two components of one FMU, three systems: one import; other bytes: another import
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_ssp(dir.path(), "lags.ssp", &loop_ssd(&format!("{TA:?}")), true);
+    let mut cache = ImportCache::new();
+    let plan = Plan { columns: columns(), ..Plan::default() };
+    let want = expected(Master::Jacobi);
+    for round in 0..3 {
+        let mut sys = System::load_cached(&path, &mut cache).unwrap();
+        assert_eq!(cache.len(), 1, "round {round}");
+        let o = run(&mut sys, &plan, &Options { master: Master::Jacobi, ..Options::default() }).unwrap();
+        assert_eq!(o.data[(N) * 7 + 1].to_bits(), want[N][1].to_bits(), "round {round}");
+    }
+    // the same FMU with a trailing byte (zip readers skip it): other bytes, imported anew
+    let other = dir.path().join("other.ssp");
+    {
+        let mut z = zip::ZipWriter::new(std::fs::File::create(&other).unwrap());
+        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+        z.start_file("SystemStructure.ssd", opts).unwrap();
+        z.write_all(loop_ssd(&format!("{TA:?}")).as_bytes()).unwrap();
+        z.start_file("resources/FirstOrderLag.fmu", opts).unwrap();
+        z.write_all(lag_fmu()).unwrap();
+        z.write_all(&[0]).unwrap();
+        z.finish().unwrap();
+    }
+    let mut sys = System::load_cached(&other, &mut cache).unwrap();
+    assert_eq!(cache.len(), 2);
+    let o = run(&mut sys, &plan, &Options { master: Master::Jacobi, ..Options::default() }).unwrap();
+    assert_eq!(o.data[(N) * 7 + 1].to_bits(), want[N][1].to_bits());
+    drop(sys);
+    // at most CAPACITY imports
+    for k in 0..ImportCache::CAPACITY + 2 {
+        let p = dir.path().join(format!("v{k}.ssp"));
+        let mut z = zip::ZipWriter::new(std::fs::File::create(&p).unwrap());
+        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+        z.start_file("SystemStructure.ssd", opts).unwrap();
+        z.write_all(loop_ssd(&format!("{TA:?}")).as_bytes()).unwrap();
+        z.start_file("resources/FirstOrderLag.fmu", opts).unwrap();
+        z.write_all(lag_fmu()).unwrap();
+        z.write_all(&vec![0; k + 2]).unwrap();
+        z.finish().unwrap();
+        System::load_cached(&p, &mut cache).unwrap();
+        assert!(cache.len() <= ImportCache::CAPACITY);
+    }
+    assert_eq!(cache.len(), ImportCache::CAPACITY);
 }
 
 #[test]

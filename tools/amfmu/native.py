@@ -45,6 +45,17 @@ BINARY = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release" /
 TIMING_KEYS = ("wall_time_s", "time_in_fmus_s", "real_time_factor")
 
 _built: Path | None = None
+# where a run's temporary files go (the SSP, the plan, the binary's output): a RAM file system
+# when there is one (the rows of a 20 s run are MBs, written and read once), else the default
+SCRATCH_CANDIDATES = ("/dev/shm",)
+
+
+def scratch_dir(prefix: str) -> Path:
+    """A new temporary folder for a run's files: under $AMFMU_SCRATCH when set, else the
+    first writable SCRATCH_CANDIDATES folder (tmpfs), else the system's temporary folder."""
+    env = os.environ.get("AMFMU_SCRATCH")
+    roots = [env] if env else [d for d in SCRATCH_CANDIDATES if os.path.isdir(d) and os.access(d, os.W_OK)]
+    return Path(tempfile.mkdtemp(prefix=prefix, dir=roots[0] if roots else None))
 
 
 class NativeUnavailable(HarnessError):
@@ -216,7 +227,7 @@ def run(scenario: Scenario, fmu_dir=interface.FMU_DIR, progress=None, t_end=None
     if ssp_path is not None:
         return run_ssp(ssp_path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=True,
                        clock=clock, time_fmus=time_fmus, server=server, columns=columns)
-    d = Path(tempfile.mkdtemp(prefix="amfmu-native-"))
+    d = scratch_dir("amfmu-native-")
     try:
         path = ssp.write_scenario(sc, d / f"{sc.name}.ssp", fmu_dir)
         return run_ssp(path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=False,
@@ -263,7 +274,7 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
     if not path.is_file():
         raise HarnessError(f"{path}: no such SSP file")
     system, harness_lag = cosim.read_run_system(path, scenario)
-    work = Path(tempfile.mkdtemp(prefix="amfmu-native-"))
+    work = scratch_dir("amfmu-native-")
     try:
         with zipfile.ZipFile(path) as z:
             mds = {role: _archive_model_description(z, path.name, role, system.components[role], work)
@@ -290,9 +301,11 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
             raise HarnessError(f"{CRATE} wrote {len(r['columns'])} columns, not {ncols}")
         data = np.fromfile(out / "data.f64", dtype="<f8").reshape(r["rows"], ncols)
         if columns != "all":
-            full = np.full((r["rows"], len(cosim.COLUMNS)), np.nan)
-            full[:, [cosim.COL[c] for c in logged]] = data
-            data = full
+            # column-major, filled row by row of the transpose: no strided scatter, and the
+            # metrics read whole columns
+            full_t = np.full((len(cosim.COLUMNS), r["rows"]), np.nan)
+            full_t[[cosim.COL[c] for c in logged]] = data.T
+            data = full_t.T
     finally:
         shutil.rmtree(work, ignore_errors=True)
     if progress is not None and not r["diverged"]:

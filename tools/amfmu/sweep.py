@@ -592,7 +592,8 @@ def run_task(task: Task, fmus: dict | None = None) -> dict:
     server_c0 = _server_cpu()
     out = {"run_id": task.run_id, "worker": f"{os.uname().nodename}:{os.getpid()}", "error": None, "summary": None,
            "engine": None, "fmu_digest": None}
-    tmp = Path(tempfile.mkdtemp(prefix="amfmu-sweep-"))
+    nat = _native() if task.engine != "fmpy" else None
+    tmp = nat.scratch_dir("amfmu-sweep-") if nat is not None else Path(tempfile.mkdtemp(prefix="amfmu-sweep-"))
     try:
         sc = copy.deepcopy(task.scenario)
         out["engine"] = engine = engine_available(task.engine)

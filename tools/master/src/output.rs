@@ -44,11 +44,20 @@ pub fn csv(o: &Outcome, dir: &Path) -> Result<(), String> {
 
 /// Writes `dir/data.f64`.
 pub fn raw(o: &Outcome, dir: &Path) -> Result<(), String> {
-    let mut bytes = Vec::with_capacity(o.data.len() * 8);
-    for x in &o.data {
-        bytes.extend_from_slice(&x.to_le_bytes());
-    }
-    write(&dir.join("data.f64"), &bytes)
+    write(&dir.join("data.f64"), &le_bytes(&o.data))
+}
+
+/// `data` as little-endian bytes: the memory itself on a little-endian machine (no copy).
+#[cfg(target_endian = "little")]
+fn le_bytes(data: &[f64]) -> std::borrow::Cow<'_, [u8]> {
+    // SAFETY: f64 has no padding and every byte pattern is a valid u8; the slice covers
+    // exactly the `data.len() * 8` bytes of `data`, borrowed for as long as `data` is
+    std::borrow::Cow::Borrowed(unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), std::mem::size_of_val(data)) })
+}
+
+#[cfg(not(target_endian = "little"))]
+fn le_bytes(data: &[f64]) -> std::borrow::Cow<'_, [u8]> {
+    std::borrow::Cow::Owned(data.iter().flat_map(|x| x.to_le_bytes()).collect())
 }
 
 /// Writes `dir/result.json`.

@@ -34,10 +34,6 @@ pub struct Data<const N: usize, const NV: usize> {
     pub bc_base: Mat6,
     pub bc: [Mat6; N],
     pub(crate) dfdv: SMatrix<f64, 6, NV>,
-    // --- body_momenta (coriolis_product) ---
-    /// World spatial momenta `Y_i v_i` of the base and of every body.
-    pub h_base: Vec6,
-    pub h: [Vec6; N],
     // --- rnea ---
     pub(crate) f_base: Vec6,
     pub(crate) f: [Vec6; N],
@@ -83,8 +79,6 @@ impl<const N: usize, const NV: usize> Data<N, NV> {
             bc_base: z6,
             bc: [z6; N],
             dfdv: SMatrix::zeros(),
-            h_base: Vec6::zeros(),
-            h: [Vec6::zeros(); N],
             f_base: Vec6::zeros(),
             f: [Vec6::zeros(); N],
             m: SMatrix::zeros(),

@@ -7,15 +7,12 @@
 //! An immutable [`Model`] (from a URDF) and a reusable [`Data`] workspace, one algorithm per
 //! module, in the style of Pinocchio. Sizes are const generics: `N` joints, `NV = N + 6`.
 //! Call [`forward_kinematics`] first; then any of [`crba`], [`coriolis`], [`gravity`],
-//! [`nonlinear_effects`], [`center_of_mass`], [`ee_jacobian`], [`body_momenta`] (then
-//! [`coriolis_times`], [`coriolis_transpose_times`]: `C w`, `Cᵀ w` without `C`); or
-//! [`forward_dynamics`].
+//! [`nonlinear_effects`], [`center_of_mass`], [`ee_jacobian`]; or [`forward_dynamics`].
 
 pub mod aba;
 pub mod com;
 pub mod composite;
 pub mod coriolis;
-pub mod coriolis_product;
 pub mod crba;
 pub mod data;
 pub mod forward_dynamics;
@@ -34,7 +31,6 @@ pub mod urdf;
 pub use aba::{aba, aba_after_kinematics, BodyForce};
 pub use com::{center_of_mass, center_of_mass_position_velocity, com_body, ComBody};
 pub use coriolis::coriolis;
-pub use coriolis_product::{body_momenta, coriolis_times, coriolis_transpose_times};
 pub use crba::crba;
 pub use data::Data;
 pub use forward_dynamics::{add_wrench, ee_wrench, energy, forward_dynamics, kinetic_energy, SingularMassMatrix, Wrench};

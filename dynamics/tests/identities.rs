@@ -270,26 +270,3 @@ fn light_center_of_mass_equals_full_one() {
         assert!((full.jcom * x.v - light.com_velocity).norm() < 1e-13 * (1.0 + light.com_velocity.norm()));
     }
 }
-
-/// `C w` and `Cᵀ w` in O(n) are the products with the full Coriolis matrix (the same
-/// factorization, so to round-off), for random states and vectors.
-#[test]
-fn coriolis_products_equal_products_with_c() {
-    let model = model();
-    let mut data = AerialManipulatorData::new(&model);
-    let mut rng = Rng::new(23);
-    let mut worst: f64 = 0.0;
-    for _ in 0..200 {
-        let x = random_state(&model, &mut rng);
-        let w = random_state(&model, &mut rng).v;
-        forward_kinematics(&model, &mut data, &x);
-        coriolis(&model, &mut data);
-        body_momenta(&model, &mut data);
-        let (cw, ctw) = (coriolis_times(&model, &data, &w), coriolis_transpose_times(&model, &data, &w));
-        let scale = data.c.norm() * w.norm();
-        worst = worst.max((cw - data.c * w).norm() / scale).max((ctw - data.c.tr_mul(&w)).norm() / scale);
-        // and Ṁ w = C w + Cᵀ w (the property the factorization has)
-        assert!((cw - ctw - (data.c - data.c.transpose()) * w).norm() <= 1e-12 * scale);
-    }
-    assert!(worst < 1e-13, "worst relative difference {worst:e}");
-}

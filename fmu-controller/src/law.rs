@@ -138,18 +138,15 @@ impl Controller {
     /// The dynamics quantities and the decoupling at state `x` (also used by the tests).
     pub fn decoupling(&mut self, x: &AerialManipulatorState) -> Option<Decoupling> {
         self.dynamics_quantities(x);
-        coriolis(&self.model, &mut self.data); // the dense decoupling forms C
         decouple(&self.model, &self.data)
     }
 
-    /// FK, M, CoM quantities, the end-effector Jacobians and the bodies' momenta at `x`. The
-    /// law needs `C` only in products with vectors: `coriolis_times`, `coriolis_transpose_times`
-    /// (O(n) each), not the matrix.
+    /// FK, M, C, CoM quantities and the end-effector Jacobians at `x`.
     fn dynamics_quantities(&mut self, x: &AerialManipulatorState) {
         let (model, data) = (&self.model, &mut *self.data);
         forward_kinematics(model, data, x);
         crba(model, data);
-        body_momenta(model, data);
+        coriolis(model, data);
         center_of_mass(model, data);
         ee_jacobian(model, data);
     }
@@ -231,8 +228,8 @@ impl Controller {
         let com = com_control(&p.com, m, self.model.gravity, &data.com, &data.com_velocity, &r_b, &w_b, &r, p.thrust_floor);
         // products with C: only with vectors (Γ = Sᵀ(MṠ + CS), control-law.md)
         let x2 = d.s2 * w_b; // S2 ω_b
-        let c_x2 = coriolis_times(&self.model, data, &x2);
-        let ct_x2 = coriolis_transpose_times(&self.model, data, &x2);
+        let c_x2 = data.c * x2;
+        let ct_x2 = data.c.tr_mul(&x2);
         let gamma22_w = d.s2.tr_mul(&c_x2); // Γ22 ω_b = S2ᵀ C S2 ω_b
                                             // attitude (16)
         let mut att = attitude_control(
@@ -253,7 +250,6 @@ impl Controller {
             &p.task,
             p.cond_max,
             &TaskInputs {
-                model: &self.model,
                 data,
                 decoupling: &d,
                 x,
@@ -267,7 +263,7 @@ impl Controller {
         );
         // (8) and (22): generalized force Tᵀu' = J_gᵀu'1 + J_bωᵀu'2 + Nᵀu'3
         let up1 = r_b * V3::z() * com.u1;
-        let gamma23_rho = d.s2.tr_mul(&coriolis_times(&self.model, data, &d.zt_times(&task.rho))); // Γ23 ρ = S2ᵀ C Zᵀ ρ
+        let gamma23_rho = d.s2.tr_mul(&(data.c * d.zt_times(&task.rho))); // Γ23 ρ = S2ᵀ C Zᵀ ρ
         let gamma23t_w = d.z_times(&ct_x2); // Γ23ᵀ ω_b = Z Cᵀ S2 ω_b
         let up2 = gamma23_rho + att.u2;
         let up3 = -gamma23t_w + task.u3;

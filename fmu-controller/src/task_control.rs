@@ -8,7 +8,7 @@ use crate::orientation::{orientation_error, OrientationError};
 use crate::reference::RefSample;
 use crate::task::{TaskJacobian, Q3};
 use crate::types::*;
-use dynamics::{coriolis_times, AerialManipulator, AerialManipulatorData, AerialManipulatorState};
+use dynamics::{AerialManipulatorData, AerialManipulatorState};
 
 /// Task gains (Table II).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -25,9 +25,7 @@ impl Default for TaskGains {
 
 /// What (17)–(20) take from the state, the decoupling and the other two loops.
 pub struct TaskInputs<'a> {
-    pub model: &'a AerialManipulator,
-    /// Dynamics quantities at `x` (EE pose and Jacobians, `M`, the bodies' momenta for
-    /// products with `C`, CoM velocity).
+    /// Dynamics quantities at `x` (EE pose and Jacobians, `C`, `M`, CoM velocity).
     pub data: &'a AerialManipulatorData,
     pub decoupling: &'a ClosedFormDecoupling,
     pub x: &'a AerialManipulatorState,
@@ -125,7 +123,7 @@ pub fn task_control(gains: &TaskGains, cond_max: f64, i: &TaskInputs) -> TaskOut
     // J̇3 w1 = J̇_task Zᵀ w1 + J_task Żᵀ w1 ; Γ33 w1 = Z C Zᵀ w1 + Z M Żᵀ w1
     let (zt_w1, zdt_w1) = (d.zt_times(&w1), d.zdot_t_times(&w1));
     let dj3_w1 = tj.dot_times(&zt_w1) + tj.times(&zdt_w1);
-    let gamma33_w1 = d.z_times(&(coriolis_times(i.model, data, &zt_w1) + data.m * zdt_w1));
+    let gamma33_w1 = d.z_times(&(data.c * zt_w1 + data.m * zdt_w1));
     let u3 = d.lambda33 * (j3inv * z_d_dot - j3inv * dj3_w1) + gamma33_w1 - j3.transpose() * (gains.kz * z_err);
     TaskOut { u3, j3, cond_j3, singular, orientation: ori, y_err, y_err_dot, z_err, z_d, z_d_dot, rho }
 }

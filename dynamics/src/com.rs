@@ -9,7 +9,10 @@ use nalgebra::SMatrix;
 /// Subtree masses, first moments `h = Σ m_i c_i` and their rates, per joint, and the
 /// whole robot's first moment and rate (needs forward_kinematics; `dj` is not used).
 #[inline(always)]
-fn first_moments<const N: usize, const NV: usize>(model: &Model<N, NV>, data: &Data<N, NV>) -> ([f64; N], [Vec3; N], [Vec3; N], Vec3, Vec3) {
+fn first_moments<const N: usize, const NV: usize>(
+    model: &Model<N, NV>,
+    data: &Data<N, NV>,
+) -> ([f64; N], [Vec3; N], [Vec3; N], Vec3, Vec3) {
     let mut ms = [0.0; N];
     let mut hs = [Vec3::zeros(); N];
     let mut hds = [Vec3::zeros(); N];

@@ -71,7 +71,10 @@ one build even while target/fmu is rebuilt, on workers with or without a shared 
 (each row's `fmu_digest` names it; finished rows of another build are kept unless
 `--rerun-stale`). Each run uses the native master (amfmu.native) when it is available, FMPy
 (cosim.run) otherwise, decided once by the client (`--engine` to choose); a worker that cannot
-run the chosen engine loses the run (no row) rather than writing an error.
+run the chosen engine loses the run (no row) rather than writing an error. A native run goes
+to the worker process's long-lived `amfmu-master serve` (native.shared_server: the FMUs are
+imported once per worker, not per run), writes its files to tmpfs (native.scratch_dir) and
+logs only the columns the summary reads (`columns="summary"`).
 """
 import argparse
 import copy

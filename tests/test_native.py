@@ -4,7 +4,9 @@ bad SSP file gets a clear error."""
 import csv
 import json
 import subprocess
+import tempfile
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -205,3 +207,22 @@ def test_summary_columns_give_the_full_summary(systems, name):
     assert native.compare(part, full)["summary_differs"] == []
     with pytest.raises(HarnessError, match="'all' or 'summary'"):
         native.run(sc, t_end=0.01, ssp_path=systems[name], columns="some")
+
+
+def test_scratch_folders(tmp_path, monkeypatch):
+    """A run's temporary files go to $AMFMU_SCRATCH, else to a roomy tmpfs, else to the
+    system's temporary folder; nothing is left behind."""
+    monkeypatch.setenv("AMFMU_SCRATCH", str(tmp_path))
+    d = native.scratch_dir("x-")
+    assert d.parent == tmp_path and d.is_dir()
+    monkeypatch.delenv("AMFMU_SCRATCH")
+    monkeypatch.setattr(native, "SCRATCH_CANDIDATES", (str(tmp_path / "missing"),))
+    assert native.scratch_dir("x-").parent == Path(tempfile.gettempdir())
+    monkeypatch.setattr(native, "SCRATCH_CANDIDATES", (str(tmp_path),))
+    monkeypatch.setattr(native, "SCRATCH_MIN_FREE", 2**62)  # no file system has that much free
+    assert native.scratch_dir("x-").parent == Path(tempfile.gettempdir())
+    monkeypatch.setattr(native, "SCRATCH_MIN_FREE", 1)
+    assert native.scratch_dir("x-").parent == tmp_path
+    before = set(tmp_path.iterdir())
+    native.run(scenario.load("nominal"), t_end=0.05)  # writes its SSP and output there
+    assert set(tmp_path.iterdir()) == before

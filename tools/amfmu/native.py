@@ -48,13 +48,23 @@ _built: Path | None = None
 # where a run's temporary files go (the SSP, the plan, the binary's output): a RAM file system
 # when there is one (the rows of a 20 s run are MBs, written and read once), else the default
 SCRATCH_CANDIDATES = ("/dev/shm",)
+SCRATCH_MIN_FREE = 512 * 2**20  # bytes a candidate must have free (a container's /dev/shm may be 64 MB)
+
+
+def _roomy(d: str) -> bool:
+    try:
+        st = os.statvfs(d)
+    except OSError:
+        return False
+    return os.path.isdir(d) and os.access(d, os.W_OK) and st.f_bavail * st.f_frsize >= SCRATCH_MIN_FREE
 
 
 def scratch_dir(prefix: str) -> Path:
     """A new temporary folder for a run's files: under $AMFMU_SCRATCH when set, else the
-    first writable SCRATCH_CANDIDATES folder (tmpfs), else the system's temporary folder."""
+    first writable SCRATCH_CANDIDATES folder (tmpfs) with SCRATCH_MIN_FREE free, else the
+    system's temporary folder."""
     env = os.environ.get("AMFMU_SCRATCH")
-    roots = [env] if env else [d for d in SCRATCH_CANDIDATES if os.path.isdir(d) and os.access(d, os.W_OK)]
+    roots = [env] if env else [d for d in SCRATCH_CANDIDATES if _roomy(d)]
     return Path(tempfile.mkdtemp(prefix=prefix, dir=roots[0] if roots else None))
 
 

@@ -181,6 +181,21 @@ fn every_protocol_gives_its_trajectory_bit_for_bit() {
     }
 }
 
+/// The lag loop's SSP with `pad` zero bytes after the FMU archive (zip readers skip them):
+/// the same FMU in other bytes.
+fn padded_lag_ssp(dir: &Path, name: &str, pad: usize) -> PathBuf {
+    let path = dir.join(name);
+    let mut z = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    z.start_file("SystemStructure.ssd", opts).unwrap();
+    z.write_all(loop_ssd(&format!("{TA:?}")).as_bytes()).unwrap();
+    z.start_file("resources/FirstOrderLag.fmu", opts).unwrap();
+    z.write_all(lag_fmu()).unwrap();
+    z.write_all(&vec![0; pad]).unwrap();
+    z.finish().unwrap();
+    path
+}
+
 #[test]
 fn systems_loaded_through_a_cache_import_each_fmu_once() {
     // two components of one FMU, three systems: one import; other bytes: another import
@@ -196,17 +211,7 @@ fn systems_loaded_through_a_cache_import_each_fmu_once() {
         assert_eq!(o.data[(N) * 7 + 1].to_bits(), want[N][1].to_bits(), "round {round}");
     }
     // the same FMU with a trailing byte (zip readers skip it): other bytes, imported anew
-    let other = dir.path().join("other.ssp");
-    {
-        let mut z = zip::ZipWriter::new(std::fs::File::create(&other).unwrap());
-        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
-        z.start_file("SystemStructure.ssd", opts).unwrap();
-        z.write_all(loop_ssd(&format!("{TA:?}")).as_bytes()).unwrap();
-        z.start_file("resources/FirstOrderLag.fmu", opts).unwrap();
-        z.write_all(lag_fmu()).unwrap();
-        z.write_all(&[0]).unwrap();
-        z.finish().unwrap();
-    }
+    let other = padded_lag_ssp(dir.path(), "other.ssp", 1);
     let mut sys = System::load_cached(&other, &mut cache).unwrap();
     assert_eq!(cache.len(), 2);
     let o = run(&mut sys, &plan, &Options { master: Master::Jacobi, ..Options::default() }).unwrap();
@@ -214,15 +219,7 @@ fn systems_loaded_through_a_cache_import_each_fmu_once() {
     drop(sys);
     // at most CAPACITY imports
     for k in 0..ImportCache::CAPACITY + 2 {
-        let p = dir.path().join(format!("v{k}.ssp"));
-        let mut z = zip::ZipWriter::new(std::fs::File::create(&p).unwrap());
-        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
-        z.start_file("SystemStructure.ssd", opts).unwrap();
-        z.write_all(loop_ssd(&format!("{TA:?}")).as_bytes()).unwrap();
-        z.start_file("resources/FirstOrderLag.fmu", opts).unwrap();
-        z.write_all(lag_fmu()).unwrap();
-        z.write_all(&vec![0; k + 2]).unwrap();
-        z.finish().unwrap();
+        let p = padded_lag_ssp(dir.path(), &format!("v{k}.ssp"), k + 2);
         System::load_cached(&p, &mut cache).unwrap();
         assert!(cache.len() <= ImportCache::CAPACITY);
     }

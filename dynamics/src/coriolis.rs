@@ -9,19 +9,22 @@ use crate::spatial::{ang, hat, lin, Mat3, Mat6, Vec6};
 /// `B = ½ (v×* Y − Y v× + (Y v)×̄*)`; with `v×* = −(v×)ᵀ` and `Y = Yᵀ`, `v×* Y = −(Y v×)ᵀ`,
 /// so one product `P = Y (v×)` gives `B = ½ (H̄ − P − Pᵀ)`. `P` is formed by 3×3 blocks:
 /// with `v× = [[ŵ, û], [0, ŵ]]`, `P = [[Y11 ŵ, Y11 û + Y12 ŵ], [Y21 ŵ, Y21 û + Y22 ŵ]]`.
+///
+/// `Y` is one body's spatial inertia (spatial::spatial_inertia), so `Y11 = m I`: then
+/// `P11 = m ŵ` is skew and the top-left block of `B` is zero, and `Y11 û = m û`.
 fn b_matrix_into(y: &Mat6, ov: &Vec6, b: &mut Mat6) {
+    let m = y[(0, 0)];
+    debug_assert!(y.fixed_view::<3, 3>(0, 0) == Mat3::identity() * m, "not a single body's spatial inertia");
     let h = y * ov;
     let (wh, uh) = (hat(&ang(ov)), hat(&lin(ov)));
     let (hl, ha) = (hat(&lin(&h)), hat(&ang(&h)));
-    let y11 = y.fixed_view::<3, 3>(0, 0).into_owned();
     let y12 = y.fixed_view::<3, 3>(0, 3).into_owned();
     let y21 = y.fixed_view::<3, 3>(3, 0).into_owned();
     let y22 = y.fixed_view::<3, 3>(3, 3).into_owned();
-    let p11: Mat3 = y11 * wh;
-    let p12: Mat3 = y11 * uh + y12 * wh;
+    let p12: Mat3 = uh * m + y12 * wh;
     let p21: Mat3 = y21 * wh;
     let p22: Mat3 = y21 * uh + y22 * wh;
-    b.fixed_view_mut::<3, 3>(0, 0).copy_from(&((p11 + p11.transpose()) * -0.5));
+    b.fixed_view_mut::<3, 3>(0, 0).fill(0.0);
     b.fixed_view_mut::<3, 3>(0, 3).copy_from(&((hl + p12 + p21.transpose()) * -0.5));
     b.fixed_view_mut::<3, 3>(3, 0).copy_from(&((hl + p21 + p12.transpose()) * -0.5));
     b.fixed_view_mut::<3, 3>(3, 3).copy_from(&((ha + p22 + p22.transpose()) * -0.5));

@@ -105,6 +105,18 @@ pub struct Plant {
     pub lag: Option<[f64; 4]>,
     /// Net rotor angular momentum in the body frame.
     rotor_momentum: Vec3,
+    /// The state whose kinematics (forward_kinematics_no_derivatives) `data` holds, if any:
+    /// the outputs' kinematics at the end of a step are the first RK4 stage's of the next.
+    kinematics_at: Option<AerialManipulatorState>,
+}
+
+/// `a` and `b` to the last bit (so that kinematics computed at `a` are those of `b`).
+fn same_bits(a: &AerialManipulatorState, b: &AerialManipulatorState) -> bool {
+    let eq = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits());
+    eq(a.p.as_slice(), b.p.as_slice())
+        && eq(a.r.as_slice(), b.r.as_slice())
+        && eq(a.q.as_slice(), b.q.as_slice())
+        && eq(a.v.as_slice(), b.v.as_slice())
 }
 
 /// `−ω_b × h` for the net rotor momentum `h` (body frame).
@@ -128,7 +140,7 @@ impl Plant {
     pub fn new(model: AerialManipulator, params: PlantParams, x0: AerialManipulatorState) -> Self {
         let data = Box::new(AerialManipulatorData::new(&model));
         let rotor_momentum = params.rotors.iter().map(Rotor::momentum).sum();
-        Plant { model, data, params, x: x0, lag: None, rotor_momentum }
+        Plant { model, data, params, x: x0, lag: None, rotor_momentum, kinematics_at: None }
     }
 
     /// Whether any channel has an actuator lag.
@@ -181,8 +193,11 @@ impl Plant {
         rotor_momentum: &Vec3,
         x: &AerialManipulatorState,
         a: &Inputs,
+        kinematics_current: bool,
     ) -> Result<V13, SingularMassMatrix> {
-        dynamics::kinematics::forward_kinematics_no_derivatives(model, data, x);
+        if !kinematics_current {
+            dynamics::kinematics::forward_kinematics_no_derivatives(model, data, x);
+        }
         let mut tau = V13::zeros();
         tau[2] = a.thrust; // body z force
         let gyro = gyroscopic_torque(&x.omega_b(), rotor_momentum);
@@ -215,19 +230,22 @@ impl Plant {
         let tc = self.params.lag;
         let lagged = self.has_lag();
         let (model, data, hr) = (&self.model, &mut *self.data, &self.rotor_momentum);
+        // the first stage is at self.x: its kinematics may be in `data` already (the outputs')
+        let mut current = self.kinematics_at.take().is_some_and(|k| same_bits(&k, &self.x));
         let mut x = self.x;
         for i in 0..n {
             let t0 = i as f64 * dt;
             x = rk4_step_timed(&x, dt, |tau, s| {
+                let fresh = std::mem::take(&mut current);
                 if !lagged {
-                    return Self::accel(model, data, hr, s, &a);
+                    return Self::accel(model, data, hr, s, &a, fresh);
                 }
                 let mut ai = a;
                 ai.thrust = lag_value(y0[0], target[0], tc[0], t0 + tau);
                 for k in 0..3 {
                     ai.torque[k] = lag_value(y0[1 + k], target[1 + k], tc[1 + k], t0 + tau);
                 }
-                Self::accel(model, data, hr, s, &ai)
+                Self::accel(model, data, hr, s, &ai, fresh)
             })
             .map_err(|_| "the mass matrix is not positive definite".to_string())?;
             if !x.is_finite() {
@@ -243,6 +261,7 @@ impl Plant {
     pub fn outputs(&mut self) -> Outputs {
         let (model, data) = (&self.model, &mut *self.data);
         dynamics::kinematics::forward_kinematics_no_derivatives(model, data, &self.x);
+        self.kinematics_at = Some(self.x);
         center_of_mass_position_velocity(model, data);
         let fr = &model.frames[model.ee];
         let (rk, pk) = dynamics::kinematics::body_placement(data, fr.body);
@@ -259,6 +278,7 @@ impl Plant {
     pub fn momenta(&mut self) -> (Vec3, Vec3) {
         let (model, data) = (&self.model, &mut *self.data);
         dynamics::kinematics::forward_kinematics_no_derivatives(model, data, &self.x);
+        self.kinematics_at = Some(self.x);
         center_of_mass_position_velocity(model, data);
         let mut hm = data.y_base * data.ov_base;
         for jx in 0..7 {

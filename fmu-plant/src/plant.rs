@@ -110,15 +110,6 @@ pub struct Plant {
     kinematics_at: Option<AerialManipulatorState>,
 }
 
-/// `a` and `b` to the last bit (so that kinematics computed at `a` are those of `b`).
-fn same_bits(a: &AerialManipulatorState, b: &AerialManipulatorState) -> bool {
-    let eq = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits());
-    eq(a.p.as_slice(), b.p.as_slice())
-        && eq(a.r.as_slice(), b.r.as_slice())
-        && eq(a.q.as_slice(), b.q.as_slice())
-        && eq(a.v.as_slice(), b.v.as_slice())
-}
-
 /// `−ω_b × h` for the net rotor momentum `h` (body frame).
 fn gyroscopic_torque(omega_b: &Vec3, h: &Vec3) -> Vec3 {
     -omega_b.cross(h)
@@ -231,7 +222,7 @@ impl Plant {
         let lagged = self.has_lag();
         let (model, data, hr) = (&self.model, &mut *self.data, &self.rotor_momentum);
         // the first stage is at self.x: its kinematics may be in `data` already (the outputs')
-        let mut current = self.kinematics_at.take().is_some_and(|k| same_bits(&k, &self.x));
+        let mut current = self.kinematics_at.take().is_some_and(|k| k.same_bits(&self.x));
         let mut x = self.x;
         for i in 0..n {
             let t0 = i as f64 * dt;

@@ -31,14 +31,6 @@ fn command(k: usize, weight: f64) -> Inputs {
     u
 }
 
-fn same(a: &AerialManipulatorState, b: &AerialManipulatorState) -> bool {
-    let eq = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits());
-    eq(a.p.as_slice(), b.p.as_slice())
-        && eq(a.r.as_slice(), b.r.as_slice())
-        && eq(a.q.as_slice(), b.q.as_slice())
-        && eq(a.v.as_slice(), b.v.as_slice())
-}
-
 #[test]
 fn reused_kinematics_give_the_trajectory_without_reuse_bit_for_bit() {
     for max_step in [1e-3, 4e-4] {
@@ -64,7 +56,7 @@ fn reused_kinematics_give_the_trajectory_without_reuse_bit_for_bit() {
             }
             // never an output: every stage computes its kinematics
             fresh.step(&u, 1e-3).unwrap();
-            assert!(same(&reusing.x, &fresh.x), "step {k}, max_step {max_step}: the trajectories differ");
+            assert!(reusing.x.same_bits(&fresh.x), "step {k}, max_step {max_step}: the trajectories differ");
             assert!(o.energy.is_finite());
         }
     }

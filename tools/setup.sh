@@ -40,16 +40,22 @@ if [ "$(cat "$PKG_STAMP" 2>/dev/null)" != "$pkg_want" ]; then
   "$VENV/bin/python" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e "$ROOT" >&2
   echo "$pkg_want" > "$PKG_STAMP"
 fi
-# ecos (ecospy) loads libtbb.so.12: Debian's libtbb12, installed here when running as root
-if ! "$VENV/bin/python" -c 'import ctypes; ctypes.CDLL("libtbb.so.12")' 2>/dev/null; then
+# amfmu_apt PACKAGE WHAT CONSEQUENCE: Debian's PACKAGE (for WHAT) installed when running as
+# root (the package lists updated once when they lack it); else, or when that fails, the
+# command to run and the CONSEQUENCE of going without
+amfmu_apt() {
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    echo "setup: installing Debian libtbb12 (libtbb.so.12, for ecos)" >&2
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null 2>&1 \
-      || { apt-get update -qq >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null 2>&1; } \
-      || echo "setup: could not install libtbb12; ecos will not load (sudo apt-get install libtbb12)" >&2
+    echo "setup: installing Debian $1 ($2)" >&2
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$1" >/dev/null 2>&1 \
+      || { apt-get update -qq >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$1" >/dev/null 2>&1; } \
+      || echo "setup: could not install $1; $3 (sudo apt-get install $1)" >&2
   else
-    echo "setup: libtbb.so.12 is missing, ecos will not load: sudo apt-get install libtbb12" >&2
+    echo "setup: $1 is missing, $3: sudo apt-get install $1" >&2
   fi
+}
+# ecos (ecospy) loads libtbb.so.12: Debian's libtbb12
+if ! "$VENV/bin/python" -c 'import ctypes; ctypes.CDLL("libtbb.so.12")' 2>/dev/null; then
+  amfmu_apt libtbb12 "libtbb.so.12, for ecos" "ecos will not load"
 fi
 # win64 (AMFMU_WIN64=1): the cross toolchain and wine, Debian packages only, installed when
 # missing (about 40 s and 700 MB; apt-get update first only when the package lists lack them)
@@ -87,15 +93,9 @@ if [ "${AMFMU_WIN64:-}" = 1 ]; then
 fi
 # the replay's browser test (tests/test_replay.py) drives Debian's chromium headless
 if ! command -v chromium >/dev/null; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    echo "setup: installing Debian chromium (the replay's browser test)" >&2
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null 2>&1 \
-      || { apt-get update -qq >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null 2>&1; } \
-      || echo "setup: could not install chromium; tests/test_replay.py will fail (sudo apt-get install chromium)" >&2
-  else
-    echo "setup: chromium is missing, tests/test_replay.py will fail: sudo apt-get install chromium" >&2
-  fi
+  amfmu_apt chromium "the replay's browser test" "tests/test_replay.py will fail"
 fi
+unset -f amfmu_apt
 CLANG_DIR="$("$VENV/bin/python" -c 'import clang, os; print(os.path.join(os.path.dirname(clang.__file__), "native"))')"
 GCC_INC="$(gcc -print-file-name=include 2>/dev/null || true)"
 mkdir -p "$ROOT/.cargo"

@@ -155,7 +155,9 @@ def _system(sc, args, overridden):
     return path
 
 
-def cmd_run(args):
+def cmd_run(args, natively=False):
+    """`amfmu run` (the FMPy harness), or with `natively` `amfmu native run` (the same
+    scenarios and files through the native master, amfmu.native)."""
     names = scenario.available() if (not args.scenarios or args.scenarios == ["all"]) else args.scenarios
     scs = [scenario.load(n) for n in names]
     ctl_over, plant_over = _overrides(args.controller, "controller"), _overrides(args.plant, "plant")
@@ -169,9 +171,15 @@ def cmd_run(args):
         sc.plant.update(plant_over)
         overridden = bool(ctl_over or plant_over) or (lag is not None and lag != sc.lag.where)
         where = f", lag in the {lag or sc.lag.where}" if sc.lag else ""
-        print(f"running {sc.name} ({args.master}{where}): {sc.description}", flush=True)
-        s = run_one(sc, out_root, args.fmu_dir, make_plots=not args.no_plots, t_end=args.t_end, master=args.master,
-                    strict=args.strict, ssp_path=_system(sc, args, overridden), lag=lag)
+        how = "natively, " if natively else ""
+        print(f"running {sc.name} ({how}{args.master}{where}): {sc.description}", flush=True)
+        kw = {"t_end": args.t_end, "master": args.master, "strict": args.strict, "ssp_path": _system(sc, args, overridden),
+              "lag": lag}
+        if natively:
+            res = native.run(sc, fmu_dir=args.fmu_dir, **kw)
+            s = write_results(res, sc, out_root, make_plots=not args.no_plots)
+        else:
+            s = run_one(sc, out_root, args.fmu_dir, make_plots=not args.no_plots, **kw)
         if s["diverged"]:
             print(f"  {sc.name} stopped: diverged ({s['divergence']})", flush=True)
         for c in s["checks"]:
@@ -180,7 +188,7 @@ def cmd_run(args):
         summaries.append(s)
     print()
     print(table(summaries, [sc.metrics for sc in scs]))
-    print(f"\nresults in {out_root}/<scenario>/ (timeseries.csv, summary.json, fig3..fig6 PNG)")
+    print(f"\nresults in {out_root}/<scenario>/ (timeseries.csv, summary.json, fig3..fig6 PNG, replay.html)")
     failed = [s["scenario"] for s in summaries if not s["report_only"] and not all(c["passed"] for c in s["checks"])]
     return 1 if failed else 0
 

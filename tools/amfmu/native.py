@@ -404,13 +404,6 @@ def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS
 # -------------------------------------------------------------------------- the command line
 
 
-def _shown(path):
-    if path is None:
-        return None
-    p = Path(path).resolve()
-    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p)
-
-
 def write_outputs(res: cosim.Result, sc: Scenario, out_root: Path, make_plots=True) -> dict:
     """out_root/<name>/ as `amfmu run` writes it for the FMPy harness (cli.write_results);
     returns the summary."""
@@ -445,36 +438,10 @@ def compare(a: cosim.Result, b: cosim.Result) -> dict:
 
 
 def cmd_run(args) -> int:
-    from .cli import _overrides, fmt, table
+    """`amfmu native run`: `amfmu run`'s scenarios, files and table through the native master."""
+    from . import cli
 
-    names = scenario.available() if (not args.scenarios or args.scenarios == ["all"]) else args.scenarios
-    scs = [scenario.load(n) for n in names]
-    ctl_over, plant_over = _overrides(args.controller, "controller"), _overrides(args.plant, "plant")
-    summaries = []
-    for sc in scs:
-        lag = args.lag if sc.lag is not None else None
-        sc.controller.update(ctl_over)
-        sc.plant.update(plant_over)
-        overridden = bool(ctl_over or plant_over) or (lag is not None and lag != sc.lag.where)
-        path = None
-        if not overridden:
-            path, written = ssp.scenario_ssp(sc, args.fmu_dir, args.ssp_dir)
-            print(f"  system {_shown(path)} ({'written' if written else 'up to date'})", flush=True)
-        print(f"running {sc.name} natively ({args.master}): {sc.description}", flush=True)
-        res = run(sc, fmu_dir=args.fmu_dir, t_end=args.t_end, master=args.master, strict=args.strict, lag=lag,
-                  ssp_path=path)
-        s = write_outputs(res, sc, Path(args.out), make_plots=not args.no_plots)
-        if s["diverged"]:
-            print(f"  {sc.name} stopped: diverged ({s['divergence']})", flush=True)
-        for c in s["checks"]:
-            if not c["passed"]:
-                print(f"  {sc.name}: check {c['name']} failed: {fmt(c['value'])} > {c['limit']:g}", flush=True)
-        summaries.append(s)
-    print()
-    print(table(summaries, [sc.metrics for sc in scs]))
-    print(f"\nresults in {args.out}/<scenario>/ (timeseries.csv, summary.json, figures)")
-    failed = [s["scenario"] for s in summaries if not s["report_only"] and not all(c["passed"] for c in s["checks"])]
-    return 1 if failed else 0
+    return cli.cmd_run(args, natively=True)
 
 
 def bench(master="feedthrough", t_end=None, repeat=1, fmu_dir=interface.FMU_DIR, ssp_dir=SSP_DIR, scenario_name="nominal",
@@ -523,6 +490,8 @@ def cmd_bench(args) -> int:
         p.write_text(json.dumps({"machine": {"cpus": os.cpu_count(), "load_average": os.getloadavg(),
                                              "python": sys.version.split()[0]},
                                  "time": time.strftime("%Y-%m-%dT%H:%M:%S"), "runs": rows}, indent=2))
+        from .cli import _shown
+
         print(f"(written to {_shown(p)})")
     return 0
 
@@ -586,23 +555,3 @@ def add_parser(sub) -> None:
 def cmd(args) -> int:
     """Runs `amfmu native ...` (add_parser)."""
     return {"run": cmd_run, "bench": cmd_bench, "compare": cmd_compare}[args.native_cmd](args)
-
-
-def main(argv=None) -> int:
-    """`python -m amfmu.native run|bench|compare ...`: the `amfmu native` subcommands without
-    the amfmu command line (for checkouts whose cli.py does not hook them in)."""
-    import argparse
-
-    ap = argparse.ArgumentParser(prog="python -m amfmu.native", description="the native master: " + __doc__.splitlines()[0])
-    ap.add_argument("--fmu-dir", default=str(interface.FMU_DIR), help="folder with the .fmu files (default target/fmu)")
-    add_parser(ap.add_subparsers(dest="cmd", required=True))
-    args = ap.parse_args(["native", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return cmd(args)
-    except HarnessError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -155,16 +155,23 @@ def _lag(d: dict, where: str) -> Lag:
     return lag
 
 
-def load(name_or_path) -> Scenario:
+def read_toml(name_or_path, folder: Path, what: str, names, error=HarnessError) -> tuple[dict, Path]:
+    """The TOML file `folder/<name>.toml` (a bare name) or the path `name_or_path`, parsed:
+    `error` naming it as a `what` and listing `names` when there is no such file, or naming
+    the file when it is not valid TOML."""
     p = Path(name_or_path)
     if not p.suffix:
-        p = SCENARIO_DIR / f"{name_or_path}.toml"
+        p = folder / f"{name_or_path}.toml"
     if not p.is_file():
-        raise HarnessError(f"unknown scenario '{name_or_path}' (available: {', '.join(available())}, or a path to a .toml file)")
+        raise error(f"unknown {what} '{name_or_path}' (available: {', '.join(names) or 'none'}, or a path to a .toml file)")
     try:
-        d = tomllib.loads(p.read_text())
+        return tomllib.loads(p.read_text()), p
     except tomllib.TOMLDecodeError as e:
-        raise HarnessError(f"{p.name}: not valid TOML ({e})") from None
+        raise error(f"{p.name}: not valid TOML ({e})") from None
+
+
+def load(name_or_path) -> Scenario:
+    d, p = read_toml(name_or_path, SCENARIO_DIR, "scenario", available())
     try:
         wrenches = [_wrench(w, p.name) for w in d.get("wrench", [])]
         lag = _lag(d["lag"], p.name) if "lag" in d else None

@@ -76,7 +76,6 @@ to the worker process's long-lived `amfmu-master serve` (native.shared_server: t
 imported once per worker, not per run), writes its files to tmpfs (native.scratch_dir) and
 logs only the columns the summary reads (`columns="summary"`).
 """
-import argparse
 import copy
 import dataclasses
 import hashlib
@@ -88,13 +87,12 @@ import shutil
 import sys
 import tempfile
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import cosim, interface, metrics, scenario, ssp
+from . import cosim, interface, metrics, native, scenario, ssp
 from .fmu import HarnessError
 
 SWEEP_DIR = Path(__file__).resolve().parent / "sweeps"
@@ -277,15 +275,7 @@ def parse(d: dict, name: str = "sweep", path: Path | None = None) -> Sweep:
 
 
 def load(name_or_path) -> Sweep:
-    p = Path(name_or_path)
-    if not p.suffix:
-        p = SWEEP_DIR / f"{name_or_path}.toml"
-    if not p.is_file():
-        raise SweepError(f"unknown sweep '{name_or_path}' (available: {', '.join(available()) or 'none'}, or a .toml path)")
-    try:
-        d = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise SweepError(f"{p.name}: not valid TOML ({e})") from None
+    d, p = scenario.read_toml(name_or_path, SWEEP_DIR, "sweep", available(), SweepError)
     return parse(d, p.stem, p)
 
 
@@ -555,14 +545,11 @@ def _fmu_cache(snapshot: dict) -> Path:
 
 
 def _native():
-    """amfmu.native when it is there and available, else None."""
-    try:
-        from . import native
-    except ImportError:
-        return None
+    """amfmu.native when its binary is there or can be built, else None (a broken build too:
+    the FMPy harness instead)."""
     try:
         return native if native.available() else None
-    except Exception:  # noqa: BLE001  (a broken native build: fall back)
+    except Exception:  # noqa: BLE001
         return None
 
 
@@ -595,8 +582,7 @@ def run_task(task: Task, fmus: dict | None = None) -> dict:
     server_c0 = _server_cpu()
     out = {"run_id": task.run_id, "worker": f"{os.uname().nodename}:{os.getpid()}", "error": None, "summary": None,
            "engine": None, "fmu_digest": None}
-    nat = _native() if task.engine != "fmpy" else None
-    tmp = nat.scratch_dir("amfmu-sweep-") if nat is not None else Path(tempfile.mkdtemp(prefix="amfmu-sweep-"))
+    tmp = native.scratch_dir("amfmu-sweep-")
     try:
         sc = copy.deepcopy(task.scenario)
         out["engine"] = engine = engine_available(task.engine)
@@ -611,11 +597,10 @@ def run_task(task: Task, fmus: dict | None = None) -> dict:
                 sc.plant["robotDescription"] = str(p)
             path = ssp.write_scenario(sc, tmp / "system.ssp", fmu_dir)
             if engine == "native":
-                nat = _native()
                 # in this process's long-lived native master: no process start, FMU unpacking
                 # or library loading per run
-                res = nat.run(sc, fmu_dir=fmu_dir, master=task.master, ssp_path=path, time_fmus=False,
-                              server=nat.shared_server(), columns="summary")
+                res = native.run(sc, fmu_dir=fmu_dir, master=task.master, ssp_path=path, time_fmus=False,
+                                 server=native.shared_server(), columns="summary")
             else:
                 res = cosim.run(sc, fmu_dir=fmu_dir, master=task.master, ssp_path=path)
             s = summary_of(res, sc)
@@ -638,9 +623,7 @@ def _cpu() -> float:
 
 def _server_cpu() -> float:
     """The CPU time this process's native server (amfmu.native.shared_server) has reported."""
-    nat = sys.modules.get(f"{__package__}.native")
-    srv = getattr(nat, "_shared", None) if nat is not None else None
-    return srv.cpu_s if srv is not None else 0.0
+    return native._shared.cpu_s if native._shared is not None else 0.0
 
 
 def noop(x):
@@ -1080,20 +1063,3 @@ def cmd(args) -> int:
     for f in o.figures:
         print(f"  {f}")
     return 130 if o.interrupted else (1 if o.failed else 0)
-
-
-def main(argv=None):  # `python -m amfmu.sweep` before the hook in cli.py exists
-    ap = argparse.ArgumentParser(prog="amfmu-sweep")
-    ap.add_argument("--fmu-dir", default=str(cosim.FMU_DIR))
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    add_parser(sub)
-    args = ap.parse_args(argv)
-    try:
-        return cmd(args)
-    except HarnessError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -324,20 +324,26 @@ impl Run<'_> {
     }
 
     fn get_out(&mut self, c: usize) -> Result<(), String> {
-        let mut out = std::mem::take(&mut self.comps[c].out);
-        let vr = std::mem::take(&mut self.comps[c].out_vr);
-        let r = self.timed(|s| s.components[c].instance.get_real(&vr, &mut out));
-        self.comps[c].out = out;
-        self.comps[c].out_vr = vr;
-        self.check(c, r, &|| "fmi2GetReal".into())
+        self.get_reals(c, false)
     }
 
     fn get_dep(&mut self, c: usize) -> Result<(), String> {
-        let mut dep = std::mem::take(&mut self.comps[c].dep);
-        let vr = std::mem::take(&mut self.comps[c].dep_vr);
-        let r = self.timed(|s| s.components[c].instance.get_real(&vr, &mut dep));
-        self.comps[c].dep = dep;
-        self.comps[c].dep_vr = vr;
+        self.get_reals(c, true)
+    }
+
+    /// fmi2GetReal of component `c`'s input-independent outputs (`out`) or, with `dep`, of its
+    /// input-dependent ones (`dep`), into their buffers.
+    fn get_reals(&mut self, c: usize, dep: bool) -> Result<(), String> {
+        let k = &mut self.comps[c];
+        let (vals, vrs) = if dep { (&mut k.dep, &mut k.dep_vr) } else { (&mut k.out, &mut k.out_vr) };
+        let (mut vals, vrs) = (std::mem::take(vals), std::mem::take(vrs));
+        let r = self.timed(|s| s.components[c].instance.get_real(&vrs, &mut vals));
+        let k = &mut self.comps[c];
+        if dep {
+            (k.dep, k.dep_vr) = (vals, vrs);
+        } else {
+            (k.out, k.out_vr) = (vals, vrs);
+        }
         self.check(c, r, &|| "fmi2GetReal".into())
     }
 

@@ -145,6 +145,33 @@ def test_the_ssp_command_writes_each_archive_once(fmu_dir, tmp_path, capsys):
     assert ssp.read_system(tmp_path / "disturbed.ssp").parameters["controller"] == {"kR": 300.0}
 
 
+def test_an_archive_holds_the_fmus_as_they_are_now(fmu_dir, tmp_path):
+    """The FMU entries are zipped once per FMU version (ssp._fmu_zip) and every archive holds
+    the FMU files' bytes of the moment it is written: a rebuilt FMU at the same path goes into
+    the next archive."""
+    import shutil
+
+    d = tmp_path / "fmus"
+    shutil.copytree(fmu_dir, d)
+    sc = scenario.load("nominal")
+    model = interface.COMPONENTS["wrench"]
+
+    def held(path):
+        with zipfile.ZipFile(path) as z:
+            assert z.testzip() is None
+            return {n: z.read(n) for n in z.namelist()}
+
+    a = held(ssp.write_scenario(sc, tmp_path / "a.ssp", d))
+    assert a[f"resources/{model}.fmu"] == (d / f"{model}.fmu").read_bytes()
+    assert held(ssp.write_scenario(sc, tmp_path / "b.ssp", d)) == a  # the same, from the cached entries
+    rebuilt = (d / f"{model}.fmu").read_bytes() + b"\0"  # still a zip (trailing bytes), other bytes
+    (d / f"{model}.fmu").write_bytes(rebuilt)
+    c = held(ssp.write_scenario(sc, tmp_path / "c.ssp", d))
+    assert c[f"resources/{model}.fmu"] == rebuilt
+    assert {k: v for k, v in c.items() if model not in k} == {k: v for k, v in a.items() if model not in k}
+    assert ssp.read_system(tmp_path / "c.ssp").components == ssp.read_system(tmp_path / "a.ssp").components
+
+
 def test_ssp_parameter_bindings_validate_and_are_checked(fmu_dir, tmp_path):
     plant = {"q0[1]": -0.4, "gyroscope.enabled": True, "robotDescription": ""}
     ctl = {"kR": 300.0, "saturate": False, "reference.center[3]": 1.5}

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amfmu import cli, cosim, interface, native, scenario, ssp
+from amfmu import cli, cosim, interface, native, reference, scenario, ssp
 from amfmu.fmu import HarnessError
 from conftest import build_fmu
 
@@ -226,3 +226,18 @@ def test_scratch_folders(tmp_path, monkeypatch):
     before = set(tmp_path.iterdir())
     native.run(scenario.load("nominal"), t_end=0.05)  # writes its SSP and output there
     assert set(tmp_path.iterdir()) == before
+
+
+def test_the_reference_cache_is_keyed_by_times_and_parameters():
+    """native._x_ed (the plan's x_ed, cached for a sweep's runs) is reference.x_ed, and other
+    parameters or another horizon are another entry."""
+    params = reference.parameters()
+    t = np.arange(2001) * 1e-3
+    a = native._x_ed(t, params, ("kh", 0.0, 1e-3, 2000))
+    assert np.array_equal(a, reference.x_ed(t, params)) and not a.flags.writeable
+    assert native._x_ed(t, dict(params), ("kh", 0.0, 1e-3, 2000)) is a
+    other = dict(params, **{"reference.center[3]": params["reference.center[3]"] + 0.5})
+    b = native._x_ed(t, other, ("kh", 0.0, 1e-3, 2000))
+    assert np.array_equal(b, reference.x_ed(t, other)) and not np.array_equal(a, b)
+    c = native._x_ed(t[:1001], params, ("kh", 0.0, 1e-3, 1000))
+    assert np.array_equal(c, a[:1001]) and c.shape == (1001, 3)

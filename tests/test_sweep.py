@@ -230,16 +230,51 @@ def test_the_plant_flies_the_perturbed_robot_and_the_controller_the_nominal(fmu_
 
 @pytest.fixture(scope="module")
 def client():
-    import logging
-
-    from dask.distributed import Client, LocalCluster
-
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
-    c = Client(cluster)
+    c, cluster = sweep._client(None, 2)  # the default LocalCluster of `amfmu sweep`
     yield c
     c.close()
     cluster.close()
+
+
+def test_the_local_cluster_runs_quietly(client):
+    """The workers of the default LocalCluster have the quieter configuration (no stack
+    sampling profiler, rarer ticks and monitors): what their nannies handed them."""
+    import dask
+
+    def config():
+        return {k: dask.config.get(k) for k in sweep.LOCAL_CLUSTER_CONFIG}
+
+    got = client.run(config)
+    assert len(got) == 2 and all(g == sweep.LOCAL_CLUSTER_CONFIG for g in got.values()), got
+
+
+def test_parts_are_json_and_older_parquet_parts_still_count(fmu_dir, tmp_path):
+    """A finished run's part is a JSON row (written atomically, read back equal, floats exact,
+    NaN kept); a Parquet part of an earlier version is still a finished run, read and merged."""
+    sw = sweep.parse({"name": "parts", "base": "nominal", "grid": {"controller.kR": [240.0, 250.0]}})
+    runs = sweep.expand(sw)
+    ts, resolved = sweep.tasks(sw, runs, fmu_dir)
+    parts = tmp_path / "out" / "parts"
+    parts.mkdir(parents=True)
+    summary = {"t_end": 20.0, "diverged": False, "ee_position_error_rms_m": 0.1 + 0.2, "checks": [],
+               "divergence_time_s": None, "odd": float("nan"), "inputs": {"thrust": {"min": 1e-300, "max": 2.0}}}
+    new = {"run_id": ts[0].run_id, "engine": "native", "worker": "w:1", "task_wall_s": 0.25, "task_cpu_s": 0.24,
+           "fmu_digest": "abc", "error": None, "summary": summary}
+    p = sweep.write_part(parts, new)
+    assert p.suffix == ".json" and not list(parts.glob(".*"))  # no temporary file left
+    row = sweep.read_part(p)
+    assert row["ee_position_error_rms_m"] == 0.1 + 0.2 and row["inputs.thrust.min"] == 1e-300
+    assert np.isnan(row["odd"]) and row["divergence_time_s"] is None and row["fmu_digest"] == "abc"
+    old = dict(new, run_id=ts[1].run_id, fmu_digest="old", summary=dict(summary, ee_position_error_rms_m=0.5))
+    sweep._write_parquet(sweep.table([sweep._part_row(old)]), parts / f"{ts[1].run_id}.parquet")
+    assert sweep.finished(parts) == {ts[0].run_id, ts[1].run_id}
+    assert sweep._part_digest(parts, ts[1].run_id) == "old" and sweep._part_digest(parts, ts[0].run_id) == "abc"
+    path, n = sweep.merge(sw, runs, ts, resolved, tmp_path / "out")
+    rows = pq.read_table(path).to_pylist()
+    assert n == 2 and [r["ee_position_error_rms_m"] for r in rows] == [0.1 + 0.2, 0.5]
+    assert [r["param.controller.kR"] for r in rows] == [240.0, 250.0]
+    o = sweep.run(sw, tmp_path / "out", fmu_dir=fmu_dir, quiet=True, plots=False)  # both finished: nothing to run
+    assert (o.skipped, o.computed) == (2, 0)
 
 
 SMALL = {
@@ -261,7 +296,7 @@ def test_a_sweep_writes_a_row_per_run_resumes_and_draws(fmu_dir, tmp_path, clien
 
     first = sweep.run(sw, out, fmu_dir=fmu_dir, client=client, on_result=interrupt, quiet=True, engine="fmpy")
     assert first.interrupted and first.computed == 2 and first.rows == 2  # what finished is kept, and merged
-    assert len(list((out / "parts").glob("*.parquet"))) == 2
+    assert len(list((out / "parts").glob("*.json"))) == 2
     second = sweep.run(sw, out, fmu_dir=fmu_dir, client=client, quiet=True, engine="fmpy")
     assert (second.skipped, second.computed, second.failed, second.errors) == (2, 4, 0, 0)
     third = sweep.run(sw, out, fmu_dir=fmu_dir, quiet=True)  # nothing left: no cluster needed

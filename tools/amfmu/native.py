@@ -336,6 +336,28 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
                         ssp=str(path) if keep else None, lag_where=None if scenario.lag is None else scenario.lag.where)
 
 
+_X_ED: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
+_X_ED_LOCK = threading.Lock()
+
+
+def _x_ed(times, params: dict, key) -> np.ndarray:
+    """reference.x_ed at `times` as little-endian f64, cached by `key` (what determines the
+    times: a sweep's runs share them) and the parameters; None: not cached."""
+    if key is None:
+        return np.ascontiguousarray(reference.x_ed(times, params), dtype="<f8")
+    key = (key, tuple(sorted(params.items())))
+    with _X_ED_LOCK:
+        x = _X_ED.get(key)
+    if x is None:
+        x = np.ascontiguousarray(reference.x_ed(times, params), dtype="<f8")
+        x.setflags(write=False)
+        with _X_ED_LOCK:
+            _X_ED[key] = x
+            while len(_X_ED) > 8:
+                _X_ED.popitem(last=False)
+    return x
+
+
 def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS) -> tuple[dict, dict]:
     """The plan of a run (see the module's description) and what building the Result needs.
     `mds`: the plant's and the controller's ModelDescription; `logged`: the columns."""
@@ -373,9 +395,8 @@ def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS
         times = times[:n + 1]
     ref_params = reference.parameters(mds["controller"], {k: v for k, v in system.parameters.get("controller", {}).items()
                                                            if k.startswith("reference.")})
-    x_ed = reference.x_ed(times, ref_params)
     xfile = work / "x_ed.f64"
-    np.ascontiguousarray(x_ed, dtype="<f8").tofile(xfile)
+    _x_ed(times, ref_params, (clock, t0, dt, n) if clock == "kh" else None).tofile(xfile)
     lag = None
     if harness_lag is not None:
         into_plant = {cn.end_connector: cn.start for cn in system.connections if cn.end == "plant"}

@@ -19,9 +19,12 @@ bytes.
 Reading (read_system): the components, their parameter bindings (inline or .ssv files in the
 archive), the connections (with an optional ssc:LinearTransformation) and the experiment, for
 the harness's master."""
+import io
 import math
 import os
+import threading
 import zipfile
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -175,16 +178,46 @@ def _ssd_bytes(doc) -> bytes:
     return etree.tostring(doc, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
+# the FMU entries of recent archives, as a zip of their own (bytes), by the FMUs' paths, sizes
+# and modification times: a sweep writes an archive per run with the same FMUs (3 MB), which
+# are then read, checksummed and zipped once, not per run
+_FMU_ZIPS: "OrderedDict[tuple, bytes]" = OrderedDict()
+_FMU_ZIPS_LOCK = threading.Lock()
+FMU_ZIP_CACHE_SIZE = 4
+
+
+def _fmu_zip(fmus: dict[str, Path], components: dict[str, str]) -> bytes:
+    """A zip archive (bytes) of `resources/<model>.fmu` for each component, stored as they are."""
+    def version(p: Path):
+        st = p.stat()
+        return st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino
+
+    key = tuple((f"resources/{model}.fmu", str(fmus[c]), version(fmus[c])) for c, model in components.items())
+    with _FMU_ZIPS_LOCK:
+        data = _FMU_ZIPS.get(key)
+        if data is not None:
+            _FMU_ZIPS.move_to_end(key)
+            return data
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        for name, path, _ in key:
+            # FMUs are zip archives already: stored as they are
+            z.writestr(zipfile.ZipInfo(name, ZIP_TIME), Path(path).read_bytes(), compress_type=zipfile.ZIP_STORED)
+    data = buf.getvalue()
+    with _FMU_ZIPS_LOCK:
+        _FMU_ZIPS[key] = data
+        while len(_FMU_ZIPS) > FMU_ZIP_CACHE_SIZE:
+            _FMU_ZIPS.popitem(last=False)
+    return data
+
+
 def _write_archive(path: Path, ssd: bytes, fmus: dict[str, Path], components: dict[str, str]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     try:
-        with zipfile.ZipFile(tmp, "w") as z:
+        tmp.write_bytes(_fmu_zip(fmus, components))
+        with zipfile.ZipFile(tmp, "a") as z:  # the FMUs' entries, then the SSD's
             z.writestr(zipfile.ZipInfo("SystemStructure.ssd", ZIP_TIME), ssd, compress_type=zipfile.ZIP_DEFLATED)
-            for c, model in components.items():
-                # FMUs are zip archives already: stored as they are
-                z.writestr(zipfile.ZipInfo(f"resources/{model}.fmu", ZIP_TIME), fmus[c].read_bytes(),
-                           compress_type=zipfile.ZIP_STORED)
         os.replace(tmp, path)  # atomic: readers see the old archive or the new one
     finally:
         tmp.unlink(missing_ok=True)

@@ -57,7 +57,7 @@ variant, the grid point, the Monte-Carlo sample (a later one wins), references l
   (m, every arm link's CoM in its own frame), `urdf.payload_mass` (kg, at the end-effector),
   `urdf.payload_offset[k]` (m, ee frame), `urdf.payload_radius` (m).
 
-Results, `results/sweeps/<name>/`: `parts/<run_id>.parquet` (one row per finished run, written
+Results, `results/sweeps/<name>/`: `parts/<run_id>.json` (one row per finished run, written
 by the client as each result arrives: an interrupted sweep or a killed worker loses nothing
 finished), merged into `results.parquet` (pyarrow) at the end: one row per run with its labels
 (`variant`, `sample`, `axis.<name>`), its parameters (`param.<address>`), every summary.json key
@@ -690,25 +690,52 @@ def _write_parquet(tbl, path: Path):
     os.replace(tmp, path)  # atomic: a part is there whole or not at all
 
 
+PART = ".json"  # a part's suffix; PARTS_OLD: what earlier versions wrote (read, never written)
+PARTS_OLD = (".parquet",)
+
+
+def _part_path(parts: Path, run_id: str) -> Path | None:
+    """The part of `run_id` in `parts` (None: not finished)."""
+    for suffix in (PART, *PARTS_OLD):
+        p = parts / f"{run_id}{suffix}"
+        if p.is_file():
+            return p
+    return None
+
+
+def finished(parts: Path) -> set[str]:
+    """The run ids with a part in `parts`."""
+    return {p.stem for suffix in (PART, *PARTS_OLD) for p in parts.glob(f"*{suffix}")}
+
+
 def write_part(parts: Path, result: dict) -> Path:
-    p = parts / f"{result['run_id']}.parquet"
-    _write_parquet(table([_part_row(result)]), p)
+    """One finished run's row as a JSON object (`parts/<run_id>.json`; floats in their
+    shortest round-trip form, NaN as NaN), written whole or not at all. JSON, not Parquet:
+    the client writes one per result while the workers run (a Parquet file of one row costs
+    ~7 ms of the client's CPU, a JSON one ~0.2 ms); merge() makes the Parquet file."""
+    p = parts / f"{result['run_id']}{PART}"
+    tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(_part_row(result)))
+    os.replace(tmp, p)  # atomic: a part is there whole or not at all
     return p
 
 
-def _part_digest(parts: Path, run_id: str):
-    import pyarrow.parquet as pq
-
-    try:
-        return pq.read_table(parts / f"{run_id}.parquet", columns=["fmu_digest"]).column(0)[0].as_py()
-    except (OSError, KeyError, ValueError):
-        return None
-
-
 def read_part(path: Path) -> dict:
+    """A part's row (JSON, or the Parquet of earlier versions)."""
+    path = Path(path)
+    if path.suffix == PART:
+        return json.loads(path.read_text())
     import pyarrow.parquet as pq
 
     return pq.read_table(path).to_pylist()[0]
+
+
+def _part_digest(parts: Path, run_id: str):
+    p = _part_path(parts, run_id)
+    try:
+        return None if p is None else read_part(p).get("fmu_digest")
+    except (OSError, KeyError, ValueError):
+        return None
 
 
 def merge(sw: Sweep, runs: list[Run], ts: list[Task], resolved: list[dict], out: Path) -> tuple[Path, int]:
@@ -717,9 +744,9 @@ def merge(sw: Sweep, runs: list[Run], ts: list[Task], resolved: list[dict], out:
     parts = out / "parts"
     rows, cache = [], {}
     for r, t, params in zip(runs, ts, resolved, strict=True):
-        p = parts / f"{t.run_id}.parquet"
         if t.run_id not in cache:
-            cache[t.run_id] = read_part(p) if p.is_file() else None
+            p = _part_path(parts, t.run_id)
+            cache[t.run_id] = None if p is None else read_part(p)
         part = cache[t.run_id]
         if part is None:
             continue
@@ -785,6 +812,19 @@ class Outcome:
         return "\n".join(lines)
 
 
+# what the LocalCluster's processes do besides the runs, made rarer: on 2 cores, every process
+# of the cluster (scheduler, 2 nannies, 2 workers) takes its CPU from the runs. The workers'
+# statistical profiler (a stack sample every 10 ms, for the dashboard, which is off), the
+# event loops' blocking check (every 20 ms), the memory and system monitors (psutil, every
+# 0.1 / 0.5 s; a run's worker holds a few MB)
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+
+
 def _client(scheduler, workers):
     from dask.distributed import Client, LocalCluster
 
@@ -792,8 +832,12 @@ def _client(scheduler, workers):
         return Client(scheduler, timeout="30s"), None
     import logging
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    import dask
+
+    quiet = LOCAL_CLUSTER_CONFIG if os.environ.get("AMFMU_DASK_DEFAULTS") != "1" else {}
+    with dask.config.set(quiet):  # the workers get it from their nannies
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
@@ -827,7 +871,7 @@ def run(sw: Sweep, out: Path | None = None, scheduler=None, workers=DEFAULT_WORK
         runs = runs[:limit]
     ts, resolved = tasks(sw, runs, fmu_dir, engine)
     unique = list({t.run_id: t for t in ts}.values())
-    done = {p.stem for p in parts.glob("*.parquet")}
+    done = finished(parts)
     if any(t.run_id not in done for t in unique):
         # decided here, once (building the native master if it is stale), not by every worker
         engine = engine_available(engine)
@@ -837,7 +881,8 @@ def run(sw: Sweep, out: Path | None = None, scheduler=None, workers=DEFAULT_WORK
     stale_ids = [t.run_id for t in unique if t.run_id in done and _part_digest(parts, t.run_id) != snap["digest"]]
     if stale_ids and rerun_stale:
         for i in stale_ids:
-            (parts / f"{i}.parquet").unlink(missing_ok=True)
+            for suffix in (PART, *PARTS_OLD):
+                (parts / f"{i}{suffix}").unlink(missing_ok=True)
         done -= set(stale_ids)
     elif stale_ids and not quiet:
         print(f"{sw.name}: {len(stale_ids)} finished runs were computed with other FMUs than {fmu_dir} has now "

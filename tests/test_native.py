@@ -175,6 +175,29 @@ def test_the_server_runs_as_a_process_of_its_own_does(systems, master, tmp_path)
         assert srv.runs == runs + 1
 
 
+def test_a_server_reuses_its_files_and_buffers_without_leftovers(systems):
+    """A server writes every run into the same folder and the same row buffer (memory
+    reused): a shorter run after a longer one, or one with fewer columns, has exactly its own
+    rows, as a process of its own writes them; a failed run leaves no result to be read."""
+    from amfmu import metrics
+
+    sc = scenario.load("disturbances")
+    path = systems["disturbances"]
+    short = native.run(sc, t_end=0.5, ssp_path=path)
+    short_summary = native.run(sc, t_end=0.5, ssp_path=path, columns="summary")
+    with native.Server() as srv:
+        long = native.run(sc, t_end=1.5, ssp_path=path, server=srv)
+        assert long.data.shape[0] == 1501
+        assert_same(native.run(sc, t_end=0.5, ssp_path=path, server=srv), short)
+        c = native.compare(native.run(sc, t_end=0.5, ssp_path=path, server=srv, columns="summary"), short_summary)
+        assert c["bitwise"] and c["rows"] == (501, 501), c
+        assert (srv.out_dir() / "data.f64").stat().st_size == 501 * len(metrics.summary_columns()) * 8  # cut to length
+        with pytest.raises(HarnessError, match="unknown option --bogus"):
+            srv.call(["run", str(path), "--bogus"], then=lambda: pytest.fail("then() after a failed run"))
+        out = srv.out_dir()
+    assert not out.exists()  # removed with the server
+
+
 def test_the_server_answers_every_line(systems):
     """The serve protocol itself: one JSON answer per request line, errors named, the end of
     the input ends it with status 0."""

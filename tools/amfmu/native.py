@@ -20,6 +20,7 @@ The binary is target/release/amfmu-master (AMFMU_MASTER overrides it), built wit
 import atexit
 import json
 import math
+import mmap
 import os
 import shutil
 import subprocess
@@ -144,6 +145,7 @@ class Server:
         self._lock = threading.Lock()
         self.runs = 0
         self.cpu_s = 0.0  # the server's CPU time over every request so far (loading, runs, writing)
+        self._out = None
 
     def _start(self):
         self._stderr = tempfile.TemporaryFile()
@@ -157,7 +159,16 @@ class Server:
         self._proc = None
         return f"{CRATE} serve exited (status {rc}) during a run: {tail}"
 
-    def call(self, args: list[str]) -> str:
+    def out_dir(self) -> Path:
+        """This server's own output folder (tmpfs when there is one), the same for every run:
+        its files are overwritten in place, their pages reused (read them in `call`'s `then`)."""
+        if self._out is None:
+            self._out = scratch_dir("amfmu-serve-")
+        return self._out
+
+    def call(self, args: list[str], then=None):
+        """The binary's message; with `then`, what `then()` returns, called while the server
+        is still this caller's (before another run can overwrite out_dir())."""
         with self._lock:
             if self._proc is None or self._proc.poll() is not None:
                 self._start()
@@ -172,12 +183,15 @@ class Server:
             self.runs += 1
             r = json.loads(line)
             self.cpu_s += float(r.get("cpu_s") or 0.0)
-        if not r["ok"]:
-            raise HarnessError(r["error"])
-        return r["message"]
+            if not r["ok"]:
+                raise HarnessError(r["error"])
+            return r["message"] if then is None else then()
 
     def close(self):
         with self._lock:
+            if self._out is not None:
+                shutil.rmtree(self._out, ignore_errors=True)
+                self._out = None
             p, self._proc = self._proc, None
             if p is None:
                 return
@@ -291,7 +305,8 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
                    for role in ("plant", "controller")}
         plan, layout = _plan(system, scenario, mds, harness_lag, t_end, clock, work, logged)
         (work / "plan.json").write_text(json.dumps(plan))
-        out = work / "out"
+        # a server writes into its own folder, over the last run's files
+        out = work / "out" if server is None else server.out_dir()
         args = ["run", str(path), "--master", master, "--plan", str(work / "plan.json"), "--out", str(out)]
         if t_end is not None:
             args += ["--t-end", repr(float(t_end))]
@@ -300,22 +315,13 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
         if not time_fmus:
             args.append("--no-fmu-time")
         if server is not None:
-            server.call(["run", *args[1:]])
+            (out / "result.json").unlink(missing_ok=True)
+            r, data = server.call(["run", *args[1:]], then=lambda: _read_out(out, logged))
         else:
             _call(args)
-        r = json.loads((out / "result.json").read_text())
+            r, data = _read_out(out, logged)
         if raw is not None:
             raw.update(r)
-        ncols = len(logged)
-        if r["columns"] and len(r["columns"]) != ncols:
-            raise HarnessError(f"{CRATE} wrote {len(r['columns'])} columns, not {ncols}")
-        data = np.fromfile(out / "data.f64", dtype="<f8").reshape(r["rows"], ncols)
-        if columns != "all":
-            # column-major, filled row by row of the transpose: no strided scatter, and the
-            # metrics read whole columns
-            full_t = np.full((len(cosim.COLUMNS), r["rows"]), np.nan)
-            full_t[[cosim.COL[c] for c in logged]] = data.T
-            data = full_t.T
     finally:
         shutil.rmtree(work, ignore_errors=True)
     if progress is not None and not r["diverged"]:
@@ -356,6 +362,29 @@ def _x_ed(times, params: dict, key) -> np.ndarray:
             while len(_X_ED) > 8:
                 _X_ED.popitem(last=False)
     return x
+
+
+def _read_out(out: Path, logged: list[str]) -> tuple[dict, np.ndarray]:
+    """(result.json, the rows with every cosim.COLUMNS column: those not `logged` NaN) of a
+    run written to `out`; the rows are copied out of data.f64 (a server overwrites it)."""
+    r = json.loads((out / "result.json").read_text())
+    ncols = len(logged)
+    if r["columns"] and len(r["columns"]) != ncols:
+        raise HarnessError(f"{CRATE} wrote {len(r['columns'])} columns, not {ncols}")
+    if r["rows"] == 0:
+        return r, np.full((0, len(cosim.COLUMNS)), np.nan)
+    with open(out / "data.f64", "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as m:
+        rows = np.frombuffer(m, dtype="<f8", count=r["rows"] * ncols).reshape(r["rows"], ncols)
+        if logged == list(cosim.COLUMNS):
+            data = rows.copy()
+        else:
+            # column-major, filled row by row of the transpose: no strided scatter, and the
+            # metrics read whole columns
+            full_t = np.full((len(cosim.COLUMNS), r["rows"]), np.nan)
+            full_t[[cosim.COL[c] for c in logged]] = rows.T
+            data = full_t.T
+        del rows  # before the mapping closes
+    return r, data
 
 
 def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS) -> tuple[dict, dict]:

@@ -11,5 +11,5 @@ pub mod output;
 pub mod ssd;
 pub mod system;
 
-pub use master::{run, Master, Options, Outcome, Plan};
+pub use master::{run, run_into, Master, Options, Outcome, Plan};
 pub use system::{ImportCache, System};

@@ -1,6 +1,6 @@
 //! `amfmu-master`: runs an SSP 1.0 system with the harness's master protocols.
 
-use amfmu_master::{output, run, ImportCache, Master, Options, Plan, System};
+use amfmu_master::{output, run, run_into, ImportCache, Master, Options, Plan, System};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -108,7 +108,8 @@ fn read_plan(path: &Path) -> Result<Plan, String> {
     serde_json::from_str(&text).map_err(|e| format!("{}: not a plan ({e})", path.display()))
 }
 
-fn cmd_run(a: &Args, cache: &mut ImportCache) -> Result<String, String> {
+/// One `run`; `buffer`: memory for the rows, the last run's (given back after the writing).
+fn cmd_run(a: &Args, cache: &mut ImportCache, buffer: &mut Vec<f64>) -> Result<String, String> {
     let master = a.masters[0];
     let mut sys = System::load_cached(&a.ssp, cache)?;
     let plan = match &a.plan {
@@ -118,7 +119,7 @@ fn cmd_run(a: &Args, cache: &mut ImportCache) -> Result<String, String> {
     let stem = a.ssp.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}-{}", master.name())));
     let opt = Options { master, t_end: a.t_end, strict: a.strict, time_fmus: a.time_fmus };
-    let o = run(&mut sys, &plan, &opt)?;
+    let o = run_into(&mut sys, &plan, &opt, std::mem::take(buffer))?;
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     if a.plan.is_none() || a.csv {
         output::csv(&o, &out)?;
@@ -129,7 +130,7 @@ fn cmd_run(a: &Args, cache: &mut ImportCache) -> Result<String, String> {
     output::result(&o, &out)?;
     let sim = (o.rows.max(1) - 1) as f64 * o.step;
     let state = if o.diverged { format!("stopped: {}", o.reason) } else { "completed".into() };
-    Ok(format!(
+    let message = format!(
         "{stem} ({}): {} rows to t = {sim:.3} s in {:.3} s ({:.1} us per step, {:.1}x real time); {state}; written to {}",
         master.name(),
         o.rows,
@@ -137,7 +138,9 @@ fn cmd_run(a: &Args, cache: &mut ImportCache) -> Result<String, String> {
         1e6 * o.wall_time / o.rows.max(1) as f64,
         sim / o.wall_time,
         out.display()
-    ))
+    );
+    *buffer = o.data;
+    Ok(message)
 }
 
 /// One answer line of `serve`, with the request's CPU time (the whole process's: loading,
@@ -151,14 +154,14 @@ fn answer(r: Result<String, String>, cpu_s: f64, wall_s: f64) -> String {
 }
 
 /// One request line of `serve`: a JSON array of `run`'s arguments.
-fn serve_one(line: &str, cache: &mut ImportCache) -> Result<String, String> {
+fn serve_one(line: &str, cache: &mut ImportCache, buffer: &mut Vec<f64>) -> Result<String, String> {
     let argv: Vec<String> = serde_json::from_str(line).map_err(|e| format!("a request is a JSON array of strings ({e})"))?;
     let a = parse(&argv)?;
     if a.command != "run" {
         return Err(format!("serve runs only 'run', not '{}'", a.command));
     }
     // a panic (a bug) in one run is that run's error, not the server's end
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cmd_run(&a, cache)))
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cmd_run(&a, cache, buffer)))
         .unwrap_or_else(|p| Err(format!("the run panicked: {}", panic_text(&p))))
 }
 
@@ -168,6 +171,7 @@ fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
 
 fn cmd_serve() -> Result<(), String> {
     let mut cache = ImportCache::new();
+    let mut buffer = Vec::new();
     let stdin = std::io::stdin();
     let mut out = std::io::stdout().lock();
     for line in stdin.lock().lines() {
@@ -176,7 +180,7 @@ fn cmd_serve() -> Result<(), String> {
             continue;
         }
         let (c0, t0) = (amfmu_master::master::process_cpu_time(), std::time::Instant::now());
-        let r = serve_one(&line, &mut cache);
+        let r = serve_one(&line, &mut cache, &mut buffer);
         let reply = answer(r, amfmu_master::master::process_cpu_time() - c0, t0.elapsed().as_secs_f64());
         writeln!(out, "{reply}").and_then(|_| out.flush()).map_err(|e| format!("standard output: {e}"))?;
     }
@@ -239,7 +243,7 @@ fn main() -> ExitCode {
         }
     } else {
         parse(&argv).and_then(|a| match a.command.as_str() {
-            "run" => cmd_run(&a, &mut ImportCache::new()).map(|m| println!("{m}")),
+            "run" => cmd_run(&a, &mut ImportCache::new(), &mut Vec::new()).map(|m| println!("{m}")),
             _ => cmd_bench(&a),
         })
     };

@@ -805,13 +805,22 @@ fn layout(sys: &System, plan: &Plan, opt: &Options) -> Result<Layout, String> {
 
 /// Runs the system (loaded, in initialization mode) under `plan` and `opt`.
 pub fn run(sys: &mut System, plan: &Plan, opt: &Options) -> Result<Outcome, String> {
+    run_into(sys, plan, opt, Vec::new())
+}
+
+/// [`run`] with the rows written into `buffer` (cleared first; its memory reused: a server
+/// hands the last run's `Outcome::data` back, so that a run does not fault in megabytes of
+/// fresh pages).
+pub fn run_into(sys: &mut System, plan: &Plan, opt: &Options, buffer: Vec<f64>) -> Result<Outcome, String> {
     let Layout { names, n, t0, dt, clock, comps, ft, ft_in, nft, nft_in, dep_comps, reference, law_time, cols, header, dep_cols, joint } =
         layout(sys, plan, opt)?;
     let comp_index = |n: &str| component_index(&names, n);
     let ncomp = names.len();
     let m_ref = reference.as_ref().map_or(0, |r| r.1.len());
     let ncols = cols.len();
-    let mut data = vec![f64::NAN; (n + 1) * ncols];
+    let mut data = buffer;
+    data.clear();
+    data.resize((n + 1) * ncols, f64::NAN);
     let mut ee_err = vec![0.0; m_ref];
 
     let mut run = Run { sys, comps, error_from: if opt.strict { 1 } else { 2 }, time_fmus: opt.time_fmus, fmu_time: Duration::ZERO, joint };

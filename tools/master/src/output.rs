@@ -42,9 +42,16 @@ pub fn csv(o: &Outcome, dir: &Path) -> Result<(), String> {
     w.flush().map_err(err)
 }
 
-/// Writes `dir/data.f64`.
+/// Writes `dir/data.f64`, over the file that is there (not truncated first, then cut to
+/// length: a server that writes the same size again and again into a RAM file system reuses
+/// the file's pages instead of freeing and faulting them in again).
 pub fn raw(o: &Outcome, dir: &Path) -> Result<(), String> {
-    write(&dir.join("data.f64"), &le_bytes(&o.data))
+    let path = dir.join("data.f64");
+    let bytes = le_bytes(&o.data);
+    let err = |e: std::io::Error| format!("{}: {e}", path.display());
+    let mut f = std::fs::OpenOptions::new().write(true).create(true).truncate(false).open(&path).map_err(err)?;
+    f.write_all(&bytes).map_err(err)?;
+    f.set_len(bytes.len() as u64).map_err(err)
 }
 
 /// `data` as little-endian bytes: the memory itself on a little-endian machine (no copy).

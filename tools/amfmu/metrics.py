@@ -9,6 +9,8 @@ The end-effector numbers (ee_position, divergence) are functions of the time and
 alone, so that the harness's runs and the third-party engines' (engines.py) are measured
 alike, from the scenario's windows."""
 
+import functools
+
 import numpy as np
 
 from .cosim import COL, EE_DIVERGED_M, Result
@@ -115,8 +117,14 @@ def summary(res: Result) -> dict:
     return s
 
 
-def _cols(prefix):
-    return [i for c, i in COL.items() if c == prefix or c.startswith(prefix + "[")]
+def _cols(prefix) -> list[int]:
+    """The indices of the column `prefix` or of its elements `prefix[k]` (a copy)."""
+    return list(_col_indices(prefix))
+
+
+@functools.cache
+def _col_indices(prefix) -> tuple[int, ...]:
+    return tuple(i for c, i in COL.items() if c == prefix or c.startswith(prefix + "["))
 
 
 def summary_columns() -> list[str]:

@@ -372,11 +372,12 @@ def _parameter_set(pset, prefix, where) -> dict[str, tuple[str, str]]:
     return out
 
 
-def parameter_sets(path) -> dict:
+def parameter_sets(path, doc=None) -> dict:
     """{component: {parameter name: (ssv type, value text)}} of the components' parameter
-    bindings, inline or from .ssv files in the archive (later bindings override earlier)."""
+    bindings, inline or from .ssv files in the archive (later bindings override earlier).
+    `doc`: the archive's SSD when it is read already."""
     path = Path(path)
-    doc = read_ssd(path)
+    doc = read_ssd(path) if doc is None else doc
     out = {}
     for comp in doc.getroot().iterfind("ssd:System/ssd:Elements/ssd:Component", NS):
         c = comp.get("name")
@@ -427,7 +428,8 @@ def read_system(path) -> System:
     connectors, signal dictionaries and transformations other than linear are not supported:
     SspError names them)."""
     path = Path(path)
-    root = read_ssd(path).getroot()
+    doc = read_ssd(path)
+    root = doc.getroot()
     system = root.find("ssd:System", NS)
     if system is None:
         raise SspError(f"{path.name}: no ssd:System")
@@ -441,7 +443,7 @@ def read_system(path) -> System:
         if t != "application/x-fmu-sharedlibrary":
             raise SspError(f"{path.name}: component '{el.get('name')}' has type {t}, not an FMU")
         comps[el.get("name")] = el.get("source").removeprefix("./")
-    params = {c: {n: typed(k, v) for n, (k, v) in ps.items()} for c, ps in parameter_sets(path).items()}
+    params = {c: {n: typed(k, v) for n, (k, v) in ps.items()} for c, ps in parameter_sets(path, doc).items()}
     conns = []
     for el in system.iterfind("ssd:Connections/ssd:Connection", NS):
         a, b = el.get("startElement"), el.get("endElement")

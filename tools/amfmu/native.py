@@ -380,8 +380,10 @@ def _read_out(out: Path, logged: list[str]) -> tuple[dict, np.ndarray]:
         else:
             # column-major, filled row by row of the transpose: no strided scatter, and the
             # metrics read whole columns
-            full_t = np.full((len(cosim.COLUMNS), r["rows"]), np.nan)
-            full_t[[cosim.COL[c] for c in logged]] = rows.T
+            idx = [cosim.COL[c] for c in logged]
+            full_t = np.empty((len(cosim.COLUMNS), r["rows"]))
+            full_t[np.setdiff1d(np.arange(len(cosim.COLUMNS)), idx)] = np.nan
+            full_t[idx] = rows.T
             data = full_t.T
         del rows  # before the mapping closes
     return r, data

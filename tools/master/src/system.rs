@@ -108,9 +108,15 @@ fn output_dependencies(xml: &str) -> Result<HashMap<String, Option<Vec<String>>>
     Ok(out)
 }
 
-/// What an FMU import gives every instance of it: the import (which owns the unpacked FMU
-/// and its loaded library), its variables and their dependencies.
+/// What an FMU import gives every instance of it: the import (which owns the unpacked FMU),
+/// its loaded library, its variables and their dependencies.
 struct Imported {
+    /// A handle on the FMU's shared library for as long as the import lives. Every instance
+    /// opens the library again (the `fmi` crate's binding); without this handle the last
+    /// instance's end would unload it, and the next run would map, relocate and initialize it
+    /// anew (~0.5–1 ms per FMU and run). Declared before `import`: closed before its folder
+    /// is removed.
+    _library: <Fmi2Import as FmiImport>::Binding,
     import: Fmi2Import,
     model_identifier: String,
     variables: HashMap<String, Variable>,
@@ -140,6 +146,14 @@ impl ImportCache {
 
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
+    }
+
+    /// The shared libraries of the imports it holds (each loaded for as long as it is held).
+    pub fn libraries(&self) -> Vec<std::path::PathBuf> {
+        self.entries
+            .iter()
+            .filter_map(|(_, i)| i.import.archive_path().join(i.import.shared_lib_path(&i.model_identifier).ok()?).into())
+            .collect()
     }
 
     fn get(&mut self, file: &str, fmu: Vec<u8>) -> Result<Rc<Imported>, String> {
@@ -184,7 +198,8 @@ impl Imported {
             variables.insert(v.name.clone(), Variable { vr: v.value_reference, kind, causality: v.causality.clone(), start, depends_on });
             order.push(v.name.clone());
         }
-        Ok(Imported { import, model_identifier, variables, order })
+        let library = import.binding(&model_identifier).map_err(fail(format!("{file}: loading its library")))?;
+        Ok(Imported { _library: library, import, model_identifier, variables, order })
     }
 }
 

@@ -226,6 +226,39 @@ fn systems_loaded_through_a_cache_import_each_fmu_once() {
     assert_eq!(cache.len(), ImportCache::CAPACITY);
 }
 
+/// The mapped files of this process (Linux).
+#[cfg(target_os = "linux")]
+fn mapped(path: &Path) -> bool {
+    let want = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    std::fs::read_to_string("/proc/self/maps").unwrap().lines().any(|l| l.ends_with(&*want.to_string_lossy()))
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_cached_import_keeps_its_library_loaded_between_systems() {
+    // a run's instances end with its system; the import's library stays loaded for the next
+    // run (not mapped and initialized again per run), and is closed with the import
+    let dir = tempfile::tempdir().unwrap();
+    let path = padded_lag_ssp(dir.path(), "own.ssp", 97); // bytes of this test's own: its own import
+    let mut cache = ImportCache::new();
+    let plan = Plan { columns: columns(), ..Plan::default() };
+    let mut sys = System::load_cached(&path, &mut cache).unwrap();
+    run(&mut sys, &plan, &Options::default()).unwrap();
+    drop(sys);
+    let libs = cache.libraries();
+    assert_eq!(libs.len(), 1);
+    let lib = libs[0].clone();
+    assert!(lib.is_file() && mapped(&lib), "{} is not loaded after its system ended", lib.display());
+    let mut sys = System::load_cached(&path, &mut cache).unwrap();
+    run(&mut sys, &plan, &Options::default()).unwrap();
+    assert_eq!(cache.libraries(), std::slice::from_ref(&lib));
+    drop(sys);
+    let canonical = std::fs::canonicalize(&lib).unwrap();
+    drop(cache);
+    assert!(!mapped(&canonical), "{} is still loaded after its import was dropped", canonical.display());
+    assert!(!lib.exists());
+}
+
 #[test]
 fn a_shorter_horizon_and_the_default_plan() {
     let dir = tempfile::tempdir().unwrap();

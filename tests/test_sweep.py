@@ -238,7 +238,8 @@ def client():
 
 def test_the_local_cluster_runs_quietly(client):
     """The workers of the default LocalCluster have the quieter configuration (no stack
-    sampling profiler, rarer ticks and monitors): what their nannies handed them."""
+    sampling profiler, rarer ticks and monitors) and allocator settings that keep a run's
+    memory for the next: what their nannies handed them."""
     import dask
 
     def config():
@@ -246,6 +247,9 @@ def test_the_local_cluster_runs_quietly(client):
 
     got = client.run(config)
     assert len(got) == 2 and all(g == sweep.LOCAL_CLUSTER_CONFIG for g in got.values()), got
+    # the allocator settings were in the environment the worker processes started with
+    env = client.run(lambda: {k: os.environ.get(k) for k in sweep.MALLOC_ENV})
+    assert all(e == sweep.MALLOC_ENV for e in env.values()), env
 
 
 def test_parts_are_json_and_older_parquet_parts_still_count(fmu_dir, tmp_path):

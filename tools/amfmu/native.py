@@ -20,7 +20,6 @@ The binary is target/release/amfmu-master (AMFMU_MASTER overrides it), built wit
 import atexit
 import json
 import math
-import mmap
 import os
 import shutil
 import subprocess
@@ -373,20 +372,16 @@ def _read_out(out: Path, logged: list[str]) -> tuple[dict, np.ndarray]:
         raise HarnessError(f"{CRATE} wrote {len(r['columns'])} columns, not {ncols}")
     if r["rows"] == 0:
         return r, np.full((0, len(cosim.COLUMNS)), np.nan)
-    with open(out / "data.f64", "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as m:
-        rows = np.frombuffer(m, dtype="<f8", count=r["rows"] * ncols).reshape(r["rows"], ncols)
-        if logged == list(cosim.COLUMNS):
-            data = rows.copy()
-        else:
-            # column-major, filled row by row of the transpose: no strided scatter, and the
-            # metrics read whole columns
-            idx = [cosim.COL[c] for c in logged]
-            full_t = np.empty((len(cosim.COLUMNS), r["rows"]))
-            full_t[np.setdiff1d(np.arange(len(cosim.COLUMNS)), idx)] = np.nan
-            full_t[idx] = rows.T
-            data = full_t.T
-        del rows  # before the mapping closes
-    return r, data
+    rows = np.fromfile(out / "data.f64", dtype="<f8", count=r["rows"] * ncols).reshape(r["rows"], ncols)
+    if logged == list(cosim.COLUMNS):
+        return r, rows
+    # column-major, filled row by row of the transpose: no strided scatter, and the metrics
+    # read whole columns
+    idx = [cosim.COL[c] for c in logged]
+    full_t = np.empty((len(cosim.COLUMNS), r["rows"]))
+    full_t[np.setdiff1d(np.arange(len(cosim.COLUMNS)), idx)] = np.nan
+    full_t[idx] = rows.T
+    return r, full_t.T
 
 
 def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS) -> tuple[dict, dict]:

@@ -823,6 +823,12 @@ LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.memory.monitor-interval": "1s",
     "distributed.admin.system-monitor.interval": "2s",
 }
+# glibc's allocator in the workers (and their native masters): dask starts workers with
+# MALLOC_TRIM_THRESHOLD_ = 64 kB, which (as setting any of these does) also pins the mmap
+# threshold at 128 kB: every array of a run's rows (MBs) is then mapped fresh and its pages
+# faulted in and zeroed again, run after run (~10 ms per run on a VM). With these, such
+# arrays come from the heap and their memory stays with the process for the next run.
+MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(32 * 2**20), "MALLOC_TRIM_THRESHOLD_": str(256 * 2**20)}
 
 
 def _client(scheduler, workers):
@@ -834,7 +840,10 @@ def _client(scheduler, workers):
 
     import dask
 
-    quiet = LOCAL_CLUSTER_CONFIG if os.environ.get("AMFMU_DASK_DEFAULTS") != "1" else {}
+    quiet = dict(LOCAL_CLUSTER_CONFIG)
+    quiet.update({f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in MALLOC_ENV.items()})
+    if os.environ.get("AMFMU_DASK_DEFAULTS") == "1":
+        quiet = {}
     with dask.config.set(quiet):  # the workers get it from their nannies
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                                silence_logs=logging.ERROR)

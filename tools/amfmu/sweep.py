@@ -826,12 +826,15 @@ LOCAL_CLUSTER_CONFIG = {
 # glibc's allocator in the workers (and their native masters): dask starts workers with
 # MALLOC_TRIM_THRESHOLD_ = 64 kB, which (as setting any of these does) also pins the mmap
 # threshold at 128 kB: every array of a run's rows (MBs) is then mapped fresh and its pages
-# faulted in and zeroed again, run after run (~10 ms per run on a VM). With these, such
+# faulted in and zeroed again, run after run (~17 ms per run on this VM). With these, such
 # arrays come from the heap and their memory stays with the process for the next run.
 MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(32 * 2**20), "MALLOC_TRIM_THRESHOLD_": str(256 * 2**20)}
 
 
 def _client(scheduler, workers):
+    """(client, cluster): of the cluster at `scheduler`, or of a new LocalCluster of `workers`
+    processes with LOCAL_CLUSTER_CONFIG and MALLOC_ENV (AMFMU_DASK_DEFAULTS=1: dask's own
+    defaults, to compare)."""
     from dask.distributed import Client, LocalCluster
 
     if scheduler:

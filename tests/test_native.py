@@ -3,6 +3,7 @@ gives the same trajectory, bit for bit, and the same summary; its CLI runs witho
 bad SSP file gets a clear error."""
 import csv
 import json
+import os
 import subprocess
 import tempfile
 import zipfile
@@ -264,3 +265,27 @@ def test_the_reference_cache_is_keyed_by_times_and_parameters():
     assert np.array_equal(b, reference.x_ed(t, other)) and not np.array_equal(a, b)
     c = native._x_ed(t[:1001], params, ("kh", 0.0, 1e-3, 1000))
     assert np.array_equal(c, a[:1001]) and c.shape == (1001, 3)
+
+
+def test_the_caches_keep_the_most_recently_used():
+    """interface.Lru (the model descriptions', archives', x_ed's caches): a value is made once
+    per key, the least recently used goes first, and file_version tells a rewritten file."""
+    made = []
+    c = interface.Lru(2)
+
+    def make(k):
+        return lambda: made.append(k) or k * 10
+
+    assert [c.get(k, make(k)) for k in (1, 2, 1, 3, 1, 2)] == [10, 20, 10, 30, 10, 20]
+    assert made == [1, 2, 3, 2]  # 1 was used after 2, so 2 went when 3 came
+    p = Path(tempfile.mkdtemp()) / "f"
+    p.write_bytes(b"a")
+    v = interface.file_version(p)
+    assert interface.file_version(p) == v
+    p.write_bytes(b"b")  # same size, rewritten in place, a second later
+    os.utime(p, ns=(v[1] + 10**9, v[1] + 10**9))
+    assert interface.file_version(p) != v
+    q = p.with_name("g")
+    q.write_bytes(b"b")
+    os.replace(q, p)  # replaced by another file of the same size
+    assert interface.file_version(p)[3] != v[3]

@@ -27,31 +27,48 @@ COMPONENTS = {"plant": PLANT, "controller": CONTROLLER, "wrench": WRENCH}
 _ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\d+(?:,\d+)*)\]$")
 
 
-_MD_CACHE: "OrderedDict[tuple, object]" = OrderedDict()
-_MD_LOCK = threading.Lock()
+class Lru:
+    """A thread-safe cache of the `size` most recently used values, by key: `get(key, make)`
+    returns the cached value or stores and returns `make()` (computed outside the lock)."""
+
+    def __init__(self, size: int):
+        self.size = size
+        self._d: OrderedDict = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key, make):
+        with self._lock:
+            if key in self._d:
+                self._d.move_to_end(key)
+                return self._d[key]
+        value = make()
+        with self._lock:
+            self._d[key] = value
+            while len(self._d) > self.size:
+                self._d.popitem(last=False)
+        return value
+
+
+def file_version(path) -> tuple:
+    """What tells one version of a file from the next (size, modification and change times,
+    inode): a cache keyed by it reads a rebuilt file again."""
+    st = os.stat(path)
+    return st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino
+
+
 MD_CACHE_SIZE = 16
+_MDS = Lru(MD_CACHE_SIZE)
 
 
 def model_description(fmu_path):
-    """fmpy's ModelDescription of an FMU (archive or folder), read once per file version:
-    cached by the resolved path, modification time and size (a rebuilt FMU is read again),
-    the MD_CACHE_SIZE most recent. Shared: callers must not modify it."""
+    """fmpy's ModelDescription of an FMU (archive or folder), read once per file version
+    (file_version of the archive or of its modelDescription.xml: a rebuilt FMU is read
+    again), the MD_CACHE_SIZE most recent. Shared: callers must not modify it."""
     from fmpy import read_model_description
 
     p = Path(fmu_path).resolve()
-    st = os.stat(p / "modelDescription.xml" if p.is_dir() else p)
-    key = (str(p), st.st_mtime_ns, st.st_size)
-    with _MD_LOCK:
-        md = _MD_CACHE.get(key)
-        if md is not None:
-            _MD_CACHE.move_to_end(key)
-            return md
-    md = read_model_description(str(p))
-    with _MD_LOCK:
-        _MD_CACHE[key] = md
-        while len(_MD_CACHE) > MD_CACHE_SIZE:
-            _MD_CACHE.popitem(last=False)
-    return md
+    key = (str(p), file_version(p / "modelDescription.xml" if p.is_dir() else p))
+    return _MDS.get(key, lambda: read_model_description(str(p)))
 
 
 def model_variables(fmu_path) -> dict:

@@ -28,7 +28,6 @@ import tempfile
 import threading
 import time
 import zipfile
-from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
@@ -212,6 +211,11 @@ _shared: Server | None = None
 _shared_lock = threading.Lock()
 
 
+def shared_server_cpu_s() -> float:
+    """The CPU time this process's Server (shared_server) has reported so far (0: none yet)."""
+    return 0.0 if _shared is None else _shared.cpu_s
+
+
 def shared_server() -> Server:
     """This process's Server (started at its first run, closed when the process exits)."""
     global _shared
@@ -259,8 +263,7 @@ def run(scenario: Scenario, fmu_dir=interface.FMU_DIR, progress=None, t_end=None
         shutil.rmtree(d, ignore_errors=True)
 
 
-_ARCHIVE_MDS: "OrderedDict[tuple, object]" = OrderedDict()
-_ARCHIVE_MDS_LOCK = threading.Lock()
+_ARCHIVE_MDS = interface.Lru(interface.MD_CACHE_SIZE)
 
 
 def _archive_model_description(z: zipfile.ZipFile, ssp_name: str, role: str, src: str, work: Path):
@@ -271,16 +274,8 @@ def _archive_model_description(z: zipfile.ZipFile, ssp_name: str, role: str, src
         info = z.getinfo(src)
     except KeyError:
         raise HarnessError(f"{ssp_name}: component '{role}': no {src} in the archive") from None
-    key = (src, info.CRC, info.file_size)
-    with _ARCHIVE_MDS_LOCK:
-        md = _ARCHIVE_MDS.get(key)
-    if md is None:
-        md = interface.model_description(z.extract(src, work / role))
-        with _ARCHIVE_MDS_LOCK:
-            _ARCHIVE_MDS[key] = md
-            while len(_ARCHIVE_MDS) > interface.MD_CACHE_SIZE:
-                _ARCHIVE_MDS.popitem(last=False)
-    return md
+    return _ARCHIVE_MDS.get((src, info.CRC, info.file_size),
+                            lambda: interface.model_description(z.extract(src, work / role)))
 
 
 def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True,
@@ -341,26 +336,18 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
                         ssp=str(path) if keep else None, lag_where=None if scenario.lag is None else scenario.lag.where)
 
 
-_X_ED: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
-_X_ED_LOCK = threading.Lock()
+_X_ED = interface.Lru(8)
 
 
 def _x_ed(times, params: dict, key) -> np.ndarray:
-    """reference.x_ed at `times` as little-endian f64, cached by `key` (what determines the
-    times: a sweep's runs share them) and the parameters; None: not cached."""
-    if key is None:
-        return np.ascontiguousarray(reference.x_ed(times, params), dtype="<f8")
-    key = (key, tuple(sorted(params.items())))
-    with _X_ED_LOCK:
-        x = _X_ED.get(key)
-    if x is None:
+    """reference.x_ed at `times` as little-endian f64, cached (read-only) by `key` (what
+    determines the times: a sweep's runs share them) and the parameters; None: not cached."""
+    def make():
         x = np.ascontiguousarray(reference.x_ed(times, params), dtype="<f8")
         x.setflags(write=False)
-        with _X_ED_LOCK:
-            _X_ED[key] = x
-            while len(_X_ED) > 8:
-                _X_ED.popitem(last=False)
-    return x
+        return x
+
+    return make() if key is None else _X_ED.get((key, tuple(sorted(params.items()))), make)
 
 
 def _read_out(out: Path, logged: list[str]) -> tuple[dict, np.ndarray]:

@@ -24,14 +24,13 @@ import math
 import os
 import threading
 import zipfile
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
 from lxml import etree
 
 from .fmu import HarnessError
-from .interface import COMPONENTS, FMU_DIR, SSP_DIR, connections, model_variables
+from .interface import COMPONENTS, FMU_DIR, SSP_DIR, Lru, connections, file_version, model_variables
 
 SYSTEM = "AerialManipulator"
 PARAMETER_SET = "parameters"  # the name of every inline parameter set (ecos selects sets by name)
@@ -178,37 +177,26 @@ def _ssd_bytes(doc) -> bytes:
     return etree.tostring(doc, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-# the FMU entries of recent archives, as a zip of their own (bytes), by the FMUs' paths, sizes
-# and modification times: a sweep writes an archive per run with the same FMUs (3 MB), which
-# are then read, checksummed and zipped once, not per run
-_FMU_ZIPS: "OrderedDict[tuple, bytes]" = OrderedDict()
-_FMU_ZIPS_LOCK = threading.Lock()
+# the FMU entries of recent archives, as a zip of their own (bytes), by the FMUs' paths and
+# file versions: a sweep writes an archive per run with the same FMUs (3 MB), which are then
+# read, checksummed and zipped once, not per run
 FMU_ZIP_CACHE_SIZE = 4
+_FMU_ZIPS = Lru(FMU_ZIP_CACHE_SIZE)
 
 
 def _fmu_zip(fmus: dict[str, Path], components: dict[str, str]) -> bytes:
     """A zip archive (bytes) of `resources/<model>.fmu` for each component, stored as they are."""
-    def version(p: Path):
-        st = p.stat()
-        return st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino
+    key = tuple((f"resources/{model}.fmu", str(fmus[c]), file_version(fmus[c])) for c, model in components.items())
 
-    key = tuple((f"resources/{model}.fmu", str(fmus[c]), version(fmus[c])) for c, model in components.items())
-    with _FMU_ZIPS_LOCK:
-        data = _FMU_ZIPS.get(key)
-        if data is not None:
-            _FMU_ZIPS.move_to_end(key)
-            return data
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w") as z:
-        for name, path, _ in key:
-            # FMUs are zip archives already: stored as they are
-            z.writestr(zipfile.ZipInfo(name, ZIP_TIME), Path(path).read_bytes(), compress_type=zipfile.ZIP_STORED)
-    data = buf.getvalue()
-    with _FMU_ZIPS_LOCK:
-        _FMU_ZIPS[key] = data
-        while len(_FMU_ZIPS) > FMU_ZIP_CACHE_SIZE:
-            _FMU_ZIPS.popitem(last=False)
-    return data
+    def make():
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w") as z:
+            for name, path, _ in key:
+                # FMUs are zip archives already: stored as they are
+                z.writestr(zipfile.ZipInfo(name, ZIP_TIME), Path(path).read_bytes(), compress_type=zipfile.ZIP_STORED)
+        return buf.getvalue()
+
+    return _FMU_ZIPS.get(key, make)
 
 
 def _write_archive(path: Path, ssd: bytes, fmus: dict[str, Path], components: dict[str, str]) -> Path:

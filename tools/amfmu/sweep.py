@@ -579,7 +579,7 @@ def run_task(task: Task, fmus: dict | None = None) -> dict:
     row's `error` (a deterministic failure, kept); anything else raises (the run is lost, and
     retried by a re-run)."""
     t0, c0 = time.perf_counter(), _cpu()
-    server_c0 = _server_cpu()
+    server_c0 = native.shared_server_cpu_s()
     out = {"run_id": task.run_id, "worker": f"{os.uname().nodename}:{os.getpid()}", "error": None, "summary": None,
            "engine": None, "fmu_digest": None}
     tmp = native.scratch_dir("amfmu-sweep-")
@@ -612,18 +612,13 @@ def run_task(task: Task, fmus: dict | None = None) -> dict:
         shutil.rmtree(tmp, ignore_errors=True)
     out["task_wall_s"] = time.perf_counter() - t0
     # this process, its finished children and this process's native server: the cost without contention
-    out["task_cpu_s"] = _cpu() - c0 + _server_cpu() - server_c0
+    out["task_cpu_s"] = _cpu() - c0 + native.shared_server_cpu_s() - server_c0
     return out
 
 
 def _cpu() -> float:
     t = os.times()
     return t.user + t.system + t.children_user + t.children_system
-
-
-def _server_cpu() -> float:
-    """The CPU time this process's native server (amfmu.native.shared_server) has reported."""
-    return native._shared.cpu_s if native._shared is not None else 0.0
 
 
 def noop(x):

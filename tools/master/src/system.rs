@@ -152,7 +152,7 @@ impl ImportCache {
     pub fn libraries(&self) -> Vec<std::path::PathBuf> {
         self.entries
             .iter()
-            .filter_map(|(_, i)| i.import.archive_path().join(i.import.shared_lib_path(&i.model_identifier).ok()?).into())
+            .filter_map(|(_, i)| Some(i.import.archive_path().join(i.import.shared_lib_path(&i.model_identifier).ok()?)))
             .collect()
     }
 

@@ -99,11 +99,14 @@ fn the_controller_tells_gauss_seidel_from_jacobi() {
     // applies the outputs to; a Gauss-Seidel master then gets the law at the inputs' time
     let (p, c) = (fmu_plant::vrs(), fmu_controller::vrs());
     let push = [(p.ee_force, 15.0), (p.ee_force + 1, -10.0), (p.base_force + 2, 30.0)];
+    // 3 s: the 20 ms lead excites the attitude loop's slow mode (Table II: a pole at
+    // -1.26 rad/s, (23c) per axis s² + (k_ω/Λ̄)s + k_R/Λ̄), which needs seconds to fade
+    let steps = 3 * STEPS;
     for wrench in [&[][..], &push[..]] {
-        let ft = Loop::configured(Master::Feedthrough, H, &[], wrench).run(STEPS);
+        let ft = Loop::configured(Master::Feedthrough, H, &[], wrench).run(steps);
         for (master, expected) in [(Master::GaussSeidel, 1.0), (Master::Jacobi, 0.0)] {
             let mut l = Loop::configured(master, H, &[], wrench);
-            let ee = l.run(STEPS);
+            let ee = l.run(steps);
             let beta = l.controller_real(c.order_coefficient);
             assert!((beta - expected).abs() < 0.1, "{master:?}: regression coefficient {beta}");
             let predicting = {
@@ -113,8 +116,9 @@ fn the_controller_tells_gauss_seidel_from_jacobi() {
             };
             assert_eq!(predicting, master == Master::Jacobi);
             // the last half second: the loops have met again (GS: after a 20 ms lead)
-            let tail = STEPS - 500;
+            let tail = steps - 500;
             let d = max_diff(&ft[tail..], &ee[tail..]);
+            eprintln!("{master:?}, wrench {}: {d:e} m from feedthrough over the last 0.5 s", !wrench.is_empty());
             assert!(d < 5e-5, "{master:?}, wrench {}: {d:e} m from feedthrough", !wrench.is_empty());
         }
     }

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cosim, metrics, native, plots, replay, scenario, ssp, sweep
+from . import cosim, hashes, metrics, native, plots, replay, scenario, ssp, sweep
 from .fmu import HarnessError
 from .interface import ROOT, SSP_DIR
 
@@ -361,6 +361,7 @@ def main(argv=None):
     b.add_argument("--ssp-dir", default=str(SSP_DIR))
     replay.add_parser(sub)
     sweep.add_parser(sub)
+    hashes.add_parser(sub)
     native.add_parser(sub)
     args = ap.parse_args(argv)
     try:
@@ -370,6 +371,8 @@ def main(argv=None):
             return replay.cmd_view(args)
         if args.cmd == "sweep":
             return sweep.cmd(args)
+        if args.cmd == "hashes":
+            return hashes.cmd(args)
         if args.cmd == "list":
             for n in scenario.available():
                 print(f"{n:18s} {scenario.load(n).description}")

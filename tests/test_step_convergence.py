@@ -65,6 +65,6 @@ def test_nominal_sampling_errors_converge_with_the_step(runs, key):
     # e(h) = e0 + c h + O(h^2): the successive differences e(2h) - e(h) halve (at most 0.6 of
     # the previous one), and none of them grows
     e = [runs["nominal", dt][key] for dt in STEPS]
-    d = [b - a for a, b in zip(e, e[1:])]
+    d = [b - a for a, b in zip(e[:-1], e[1:], strict=True)]
     assert all(x > 0 for x in d), (key, e)
     assert all(d[i] <= 0.6 * d[i + 1] for i in range(len(d) - 1)), (key, e)

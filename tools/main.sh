@@ -5,6 +5,10 @@
 # scenarios under every kind of master and in libcosim, ecos, FMPy-SSP (results/masters.json).
 # Exits non-zero when a check of `nominal` or `disturbances` fails.
 set -euo pipefail
+# the total time at the end, also when something fails (on stderr)
+# shellcheck disable=SC2317  # run by the EXIT trap
+total_time() { echo "== tools/main.sh: $SECONDS s in all ($((SECONDS / 60)) min $((SECONDS % 60)) s), exit $1 ==" >&2; }
+trap 'total_time $?' EXIT
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 source tools/setup.sh

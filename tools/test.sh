@@ -4,9 +4,15 @@
 # itself up first (tools/setup.sh), with the win64 cross toolchain and wine (AMFMU_WIN64=1 unless
 # set otherwise: every FMU is built for linux64 and win64, and the win64 binaries run under wine).
 set -euo pipefail
+# the total time at the end, also when something fails (on stderr: the last line on stdout stays
+# the test runner's)
+total_time() { echo "== tools/test.sh: $SECONDS s in all ($((SECONDS / 60)) min $((SECONDS % 60)) s), exit $1 ==" >&2; }
+trap 'total_time $?' EXIT
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 export AMFMU_WIN64="${AMFMU_WIN64:-1}"
+# the tests' own tools too (Chromium): the set-up stops when they cannot be had
+AMFMU_SETUP_TESTS=1
 source tools/setup.sh
 echo "== cargo fmt --check, cargo clippy -D warnings =="
 cargo fmt --all -- --check

@@ -16,7 +16,9 @@ from amfmu import cli, cosim, interface, native, reference, scenario, ssp
 from amfmu.fmu import HarnessError
 from conftest import build_fmu
 
-T_END = 5.0  # s: the push on the helicopter (4-5 s) and every divergence of `disturbed` (~1 s)
+# s: the push on the helicopter (4-5 s) and every divergence of `disturbed` (the plant's lag:
+# feedthrough 6.0 s, gs 1.38 s, jacobi 1.17 s)
+T_END = 6.5
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +52,8 @@ def test_native_gives_the_harness_trajectory(systems, name, master):
         assert not a.diverged and a.col("t")[-1] == pytest.approx(T_END)
 
 
-@pytest.mark.parametrize("kw", [{"lag": "harness", "master": "jacobi"}, {"strict": True, "master": "gs"}, {"clock": "ns"}],
+@pytest.mark.parametrize("kw", [{"lag": "harness", "master": "jacobi"}, {"strict": True, "master": "gs"},
+                                {"clock": "ns", "master": "jacobi"}],
                          ids=["harness-lag", "strict", "clock-ns"])
 def test_native_lag_strict_and_clock_as_the_harness(systems, kw):
     sc = scenario.load("disturbed")

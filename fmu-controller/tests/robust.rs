@@ -38,11 +38,9 @@ pub fn disturbed_run(params: ControllerParams, plant_lag: f64, t_end: f64) -> Ru
             axis: Vec3::from(scenario::rotor_axis(k)),
         })
         .collect();
-    let mut plant = Plant::new(ctl.model.clone(), PlantParams { rotors, ..Default::default() }, hover());
+    // the plant's own first-order lag on thrust and body torques, exact under each held command
+    let mut plant = Plant::new(ctl.model.clone(), PlantParams { rotors, lag: [plant_lag; 4], ..Default::default() }, hover());
     let dt = 1e-3;
-    let a = (-dt / plant_lag).exp();
-    let beta = plant_lag / dt * (1.0 - a);
-    let mut y: Option<[f64; 4]> = None;
     let (mut sum, mut n, mut max) = (0.0, 0usize, 0.0f64);
     let (mut sat, mut late) = (0usize, 0usize);
     let steps = (t_end / dt).round() as usize;
@@ -66,14 +64,7 @@ pub fn disturbed_run(params: ControllerParams, plant_lag: f64, t_end: f64) -> Ru
             late += 1;
             sat += o.saturated as usize;
         }
-        // the lag between controller and plant (mean over the held step, as the harness)
-        let c = [o.thrust, o.torque[0], o.torque[1], o.torque[2]];
-        let yk = y.get_or_insert(c);
-        let mean: [f64; 4] = std::array::from_fn(|i| c[i] + (yk[i] - c[i]) * beta);
-        for i in 0..4 {
-            yk[i] = c[i] + (yk[i] - c[i]) * a;
-        }
-        let mut u = Inputs { thrust: mean[0], torque: Vec3::new(mean[1], mean[2], mean[3]), tau: o.tau, ..Default::default() };
+        let mut u = Inputs { thrust: o.thrust, torque: o.torque, tau: o.tau, ..Default::default() };
         if (4.0..5.0).contains(&t) {
             u.base_force = Vec3::new(0.0, 50.0, 0.0);
         }
@@ -109,7 +100,11 @@ fn robustified_law_survives_the_disturbed_case_with_a_mismatched_lag() {
 
 #[test]
 fn the_paper_law_diverges_under_the_lag() {
-    let r = disturbed_run(ControllerParams::default(), LAG, 5.0);
+    // with the Table II gains the loop is only marginally unstable against the lag: where it
+    // diverges depends on the last digits (this loop, T = 0.1/ln 9: at 11.1 s, after the EE
+    // wrench; the `disturbed` scenario, T = 45.51 ms: at 6.0 s, as an implementation of the
+    // law that shares no code with this one), but within the 20 s it does
+    let r = disturbed_run(ControllerParams::default(), LAG, 20.0);
     eprintln!("paper-faithful law: diverged at {:?}", r.diverged);
-    assert!(r.diverged.is_some());
+    assert!(r.diverged.is_some(), "the paper's law survives the lag: EE rms {} m, max {} m", r.rms, r.max);
 }

@@ -14,7 +14,7 @@ from fmpy.fmi1 import FMICallException
 from lxml import etree
 
 import amfmu
-from amfmu import cli, cosim, interface, metrics, scenario, ssp
+from amfmu import cli, comparison, cosim, interface, metrics, results, scenario, ssp
 from amfmu.fmu import Fmu, HarnessError
 from conftest import build_fmu
 
@@ -29,7 +29,7 @@ def fmu_dir():
 @pytest.mark.parametrize("name", ["nominal", "disturbances"])
 def test_paper_scenarios_meet_their_criteria(fmu_dir, tmp_path, name):
     sc = scenario.load(name)
-    s = cli.run_one(sc, tmp_path, fmu_dir, make_plots=(name == "disturbances"))
+    s = results.run_one(sc, tmp_path, fmu_dir, make_plots=(name == "disturbances"))
     assert not s["diverged"]
     assert s["t_end"] == pytest.approx(20.0)
     failed = [c for c in s["checks"] if not c["passed"]]
@@ -56,7 +56,7 @@ def test_paper_scenarios_meet_their_criteria(fmu_dir, tmp_path, name):
 
 def test_the_disturbed_case_is_reported_whatever_it_does(fmu_dir, tmp_path):
     sc = scenario.load("disturbed")
-    s = cli.run_one(sc, tmp_path, fmu_dir, make_plots=False)
+    s = results.run_one(sc, tmp_path, fmu_dir, make_plots=False)
     assert s["report_only"]
     assert isinstance(s["diverged"], bool)
     if s["diverged"]:
@@ -123,7 +123,7 @@ def test_cli_lists_the_scenarios(capsys):
 def test_robustified_controller_meets_its_target_also_with_a_mismatched_lag(fmu_dir, tmp_path, plant_lag_factor, where):
     sc = scenario.load("disturbed-robust")
     sc.lag.time_constant *= plant_lag_factor  # the controller keeps its model of the lag
-    s = cli.run_one(sc, tmp_path, fmu_dir, make_plots=False, lag=where)
+    s = results.run_one(sc, tmp_path, fmu_dir, make_plots=False, lag=where)
     assert s["actuator_lag"] == where
     assert not s["diverged"], s["divergence"]
     assert s["ee_position_error_rms_m"] <= 5e-3
@@ -215,7 +215,7 @@ def test_the_masters_table(fmu_dir, tmp_path, capsys):
     assert "| nominal | jacobi |" in out
     # the table again from masters.json, without running
     assert cli.main(["masters", "--table", "--out", str(tmp_path)]) == 0
-    assert capsys.readouterr().out.strip() == cli.masters_table(rows)
+    assert capsys.readouterr().out.strip() == comparison.masters_table(rows)
 
 
 def test_the_masters_table_marks_divergence_and_the_harness_lag(fmu_dir, tmp_path):
@@ -231,7 +231,7 @@ def test_the_masters_table_marks_divergence_and_the_harness_lag(fmu_dir, tmp_pat
     # plant, is diverged or not as it comes: the table says which
     assert all(r["diverged"] and 0.5 < r["divergence_time_s"] < 20.0 for r in rows[:4]), rows
     assert all(r["diverged"] == (r["divergence_time_s"] is not None) for r in rows), rows
-    table = cli.masters_table(rows)
+    table = comparison.masters_table(rows)
     assert "| disturbed | jacobi | — | — | — | — | at " in table
     for r in rows[4:]:
         assert (f"| disturbed | {r['master']} | — | — | — | — | at " in table) == r["diverged"], (r, table)

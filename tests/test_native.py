@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amfmu import cli, cosim, interface, native, reference, scenario, ssp
+from amfmu import cosim, interface, native, reference, results, scenario, ssp
 from amfmu.fmu import HarnessError
 from conftest import build_fmu
 
@@ -67,9 +67,9 @@ def test_native_lag_strict_and_clock_as_the_harness(systems, kw):
 
 
 def test_native_writes_the_harness_files(systems, tmp_path):
-    """summary.json and timeseries.csv as `amfmu run` writes them (cli.run_one), timing aside."""
+    """summary.json and timeseries.csv as `amfmu run` writes them (results.run_one), timing aside."""
     sc = scenario.load("disturbances")
-    s_fmpy = cli.run_one(sc, tmp_path / "fmpy", cosim.FMU_DIR, make_plots=False, t_end=T_END, master="gs",
+    s_fmpy = results.run_one(sc, tmp_path / "fmpy", cosim.FMU_DIR, make_plots=False, t_end=T_END, master="gs",
                          ssp_path=systems["disturbances"])
     res = native.run(sc, t_end=T_END, master="gs", ssp_path=systems["disturbances"])
     s_native = native.write_outputs(res, sc, tmp_path / "native", make_plots=False)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amfmu import browser, cli, cosim, replay, scenario
+from amfmu import browser, cosim, replay, results, scenario
 from conftest import build_fmu
 
 T_RUN = 6.0  # s
@@ -37,7 +37,7 @@ def run_dir(tmp_path_factory) -> Path:
     build_fmu("AerialManipulatorPlant")
     build_fmu("AerialManipulatorController")
     out = tmp_path_factory.mktemp("runs")
-    cli.run_one(scenario.load("disturbances"), out, cosim.FMU_DIR, make_plots=False, t_end=T_RUN)
+    results.run_one(scenario.load("disturbances"), out, cosim.FMU_DIR, make_plots=False, t_end=T_RUN)
     return out / "disturbances"
 
 
@@ -206,7 +206,7 @@ def test_every_scenario_replay_opens_and_plays(tmp_path):
     build_fmu("AerialManipulatorController")
     pages = []
     for name in scenario.available():
-        cli.run_one(scenario.load(name), tmp_path, cosim.FMU_DIR, make_plots=False, t_end=1.5)
+        results.run_one(scenario.load(name), tmp_path, cosim.FMU_DIR, make_plots=False, t_end=1.5)
         pages.append(replay.write(tmp_path / name))
     try:
         chromium = browser.Chromium(width=800, height=600)

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cosim, interface, metrics, reference, scenario, ssp
+from . import cosim, interface, metrics, reference, results, scenario, ssp
 from .fmu import HarnessError
 from .interface import ROOT, SSP_DIR
 from .scenario import Scenario, with_lag
@@ -439,11 +439,9 @@ def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS
 
 
 def write_outputs(res: cosim.Result, sc: Scenario, out_root: Path, make_plots=True) -> dict:
-    """out_root/<name>/ as `amfmu run` writes it for the FMPy harness (cli.write_results);
+    """out_root/<name>/ as `amfmu run` writes it for the FMPy harness (results.write_results);
     returns the summary."""
-    from . import cli
-
-    return cli.write_results(res, sc, out_root, make_plots)
+    return results.write_results(res, sc, out_root, make_plots)
 
 
 # the Result fields compare() checks beyond the time series and the summary
@@ -473,9 +471,7 @@ def compare(a: cosim.Result, b: cosim.Result) -> dict:
 
 def cmd_run(args) -> int:
     """`amfmu native run`: `amfmu run`'s scenarios, files and table through the native master."""
-    from . import cli
-
-    return cli.cmd_run(args, natively=True)
+    return results.cmd_run(args, run=run)
 
 
 def bench(master="feedthrough", t_end=None, repeat=1, fmu_dir=interface.FMU_DIR, ssp_dir=SSP_DIR, scenario_name="nominal",
@@ -524,9 +520,7 @@ def cmd_bench(args) -> int:
         p.write_text(json.dumps({"machine": {"cpus": os.cpu_count(), "load_average": os.getloadavg(),
                                              "python": sys.version.split()[0]},
                                  "time": time.strftime("%Y-%m-%dT%H:%M:%S"), "runs": rows}, indent=2))
-        from .cli import _shown
-
-        print(f"(written to {_shown(p)})")
+        print(f"(written to {results._shown(p)})")
     return 0
 
 

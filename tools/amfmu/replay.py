@@ -506,7 +506,7 @@ def page(data: dict) -> str:
 
 def write(run_dir, out=None, fps: float = FPS, summary: dict | None = None) -> Path:
     """Writes the replay of the run in `run_dir` to `out` (default RUN_DIR/replay.html);
-    `summary`: the run's summary when its summary.json is not written yet (cli.run_one)."""
+    `summary`: the run's summary when its summary.json is not written yet (results.run_one)."""
     run_dir = Path(run_dir)
     out = Path(out) if out is not None else run_dir / "replay.html"
     html = page(replay_data(run_dir, fps=fps, summary=summary))

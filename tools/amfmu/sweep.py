@@ -564,7 +564,7 @@ def engine_available(engine: str) -> str:
 
 
 def summary_of(res, sc) -> dict:
-    """summary.json's dict of a run (as cli.run_one writes it, without files)."""
+    """summary.json's dict of a run (as results.run_one writes it, without files)."""
     s = metrics.summary(res)
     s["checks"] = [{"name": n, "limit": lim, "value": v, "passed": ok} for (n, lim, v, ok) in metrics.checks(s, sc.checks)]
     s["report_only"] = sc.report_only

@@ -1,9 +1,8 @@
 """Parameter sweeps (amfmu.sweep): the TOML's grid and seeded Monte-Carlo expansion, the
-parameters a run gets, the perturbed URDF of the model-mismatch studies (tools/make_urdf.py,
+parameters a run gets, the perturbed URDF of the model-mismatch studies (amfmu.make_urdf,
 checked with Pinocchio and through the plant FMU), and short sweeps on a dask LocalCluster:
 a Parquet row per run with its parameter and summary columns, a figure, an interrupted sweep
 resumed without recomputing what finished, a worker killed mid-sweep."""
-import importlib.util
 import math
 import os
 import signal
@@ -13,20 +12,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from amfmu import cosim, interface, scenario, sweep
+from amfmu import cosim, interface, make_urdf, scenario, sweep
 from conftest import ROOT, build_fmu
 
 URDF = ROOT / "resources" / "aerial_manipulator.urdf"
-
-
-def _make_urdf():
-    spec = importlib.util.spec_from_file_location("make_urdf_under_test", ROOT / "tools" / "make_urdf.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-make_urdf = _make_urdf()
 
 
 @pytest.fixture(scope="module")

@@ -31,8 +31,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .fmu import HarnessError
+from .interface import ROOT
 
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+SCENARIO_DIR = ROOT / "scenarios"  # the repository's scenarios/ (an editable install)
 
 
 @dataclass

@@ -50,7 +50,7 @@ variant, the grid point, the Monte-Carlo sample (a later one wins), references l
 - `attitude.bandwidth` (rad/s): the attitude loop with a double pole at -w on every axis,
   `LambdaBar2[k] = 1`, `kR = w^2`, `kOmega = 2 w` (as disturbed-robust has it at 20 rad/s);
   explicit `controller.*` values win;
-- `urdf.*`: model mismatch. The plant loads a perturbed URDF (tools/make_urdf.py, written on
+- `urdf.*`: model mismatch. The plant loads a perturbed URDF (amfmu.make_urdf, written on
   the worker for the run) through its `robotDescription`; the controller keeps the nominal
   robot. `urdf.heli_mass_scale`, `urdf.heli_inertia_scale` (all three moments) or
   `urdf.heli_inertia_scale[k]`, `urdf.heli_com_shift[k]` (m, body frame), `urdf.arm_com_shift[k]`
@@ -79,7 +79,6 @@ logs only the columns the summary reads (`columns="summary"`).
 import copy
 import dataclasses
 import hashlib
-import importlib.util
 import json
 import math
 import os
@@ -92,10 +91,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cosim, interface, metrics, native, scenario, ssp
+from . import cosim, interface, make_urdf, metrics, native, scenario, ssp
 from .fmu import HarnessError
 
-SWEEP_DIR = Path(__file__).resolve().parent / "sweeps"
+SWEEP_DIR = interface.ROOT / "sweeps"
 RESULTS_DIR = interface.ROOT / "results" / "sweeps"
 HASH_VERSION = 1  # bump when what a run computes changes for the same inputs
 DEFAULT_WORKERS = 2
@@ -498,22 +497,9 @@ def tasks(sw: Sweep, runs: list[Run], fmu_dir, engine="auto") -> tuple[list[Task
 # ------------------------------------------------------------------------------ on the worker
 
 
-def _make_urdf():
-    spec = importlib.util.spec_from_file_location("amfmu_make_urdf", interface.ROOT / "tools" / "make_urdf.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-_URDF_MOD = None
-
-
 def urdf_text(kwargs: dict) -> str:
-    """The perturbed robot's URDF (tools/make_urdf.py's urdf())."""
-    global _URDF_MOD
-    if _URDF_MOD is None:
-        _URDF_MOD = _make_urdf()
-    return _URDF_MOD.urdf(**kwargs)
+    """The perturbed robot's URDF (amfmu.make_urdf's urdf())."""
+    return make_urdf.urdf(**kwargs)
 
 
 def fmu_snapshot(fmu_dir) -> dict:

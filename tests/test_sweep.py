@@ -339,7 +339,7 @@ def test_a_killed_worker_loses_nothing(fmu_dir, tmp_path, client):
 def test_heatmap_and_cdf_are_drawn(tmp_path):
     """The figures from rows alone (no runs): a 2-D grid's heat map with a diverged cell, a
     Monte-Carlo's CDF with its divergence fraction."""
-    from amfmu import sweep_plots
+    from amfmu.sweep import plots as sweep_plots
 
     sw = sweep.parse(GRID)
     rows = []

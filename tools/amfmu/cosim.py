@@ -320,11 +320,17 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
         shutil.rmtree(unpacked, ignore_errors=True)
 
 
-def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag, clock="kh") -> Result:
-    dt, t0 = system.step, system.start_time
-    t_end = system.stop_time if t_end is None else t_end
-    plant, ctl = comps["plant"], comps["controller"]
-    # the connections, checked against the modelDescriptions
+# ------------------------------------------------------------------------------ the master's pieces
+# named as tools/master/src/master.rs names them: validation and layout (`layout`), the run's
+# state and its calls (`Run`: step, sample_joint_limits, read_dep, observe_dep_after,
+# non_finite), one set of phases per protocol (the arms of `match master` in `run_into`), the
+# loop (`run_into`)
+
+
+def _validate(system, comps) -> dict[str, list]:
+    """The connections checked against the modelDescriptions (a Real output into a Real input,
+    one connection per input): component -> the connections into it; each component's
+    connected inputs and outputs, its outputs' dependencies and whether it is feedthrough."""
     into: dict[str, list] = {c: [] for c in comps}
     for cn in system.connections:
         a, b = comps[cn.start].fmu, comps[cn.end].fmu
@@ -344,7 +350,13 @@ def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag
         ins = set(c.in_names)
         c.feedthrough = bool(ins) and any(deps.get(o, None) is None or deps[o] & ins for o in c.out_names)
         c.deps = deps
-    # what the time series logs from each component
+    return into
+
+
+def _logged(comps) -> dict[str, list[str]]:
+    """What the time series logs from each component (COLUMNS, SOURCES): its outputs added to
+    what is read from it (out_names, or dep_names for the outputs of a non-feedthrough
+    component that depend on its inputs), with EXTRA_READS; returns the logged inputs."""
     logged_in: dict[str, list[str]] = {c: [] for c in comps}
     for src, name in map(source, COLUMNS):
         if src.endswith(INPUT):
@@ -365,7 +377,30 @@ def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag
     for c, names in EXTRA_READS.items():
         if c in comps:
             comps[c].out_names += [n for n in names if n not in comps[c].out_names]
-    # blocks, sources and transformations
+    return logged_in
+
+
+@dataclass
+class _Layout:
+    """What a run knows about the system before it starts (master.rs's Layout): the groups the
+    protocols go through and the row buffer with the buffer index of every column."""
+
+    ft: list  # the feedthrough components in dependency order
+    nft: list  # the others
+    nft_in: list  # those of them with inputs
+    dep_comps: list  # those with logged outputs that depend on their inputs
+    slices: dict  # part of the row buffer -> its slice
+    buf: np.ndarray  # the row buffer: every part side by side
+    gather: np.ndarray  # the buffer index of every column
+    dep_pos: np.ndarray  # the buffer indices of the input-dependent outputs
+    dep_cols: np.ndarray  # the columns of those
+    dep_gather: np.ndarray
+
+
+def _layout(system, comps, into, logged_in, harness_lag, dt) -> _Layout:
+    """The components' blocks, sources, transformations and the harness's lag; the groups;
+    the row layout (master.rs's `layout`)."""
+    plant = comps["plant"]
     for c in comps.values():
         c.out = c.fmu.reals(c.out_names)
         c.dep = c.fmu.reals(c.dep_names) if c.dep_names else None
@@ -431,136 +466,214 @@ def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag
     dep_pos = np.concatenate([np.arange(slices[c.name + ":dep"].start, slices[c.name + ":dep"].stop) for c in dep_comps]
                              or [np.zeros(0, dtype=int)])
     dep_cols = np.flatnonzero(np.isin(gather, dep_pos))
-    dep_gather = gather[dep_cols]
+    return _Layout(ft, nft, nft_in, dep_comps, slices, buf, gather, dep_pos, dep_cols, gather[dep_cols])
 
-    # plant and controller specifics: joint-limit flags, actuator limits, the reference
-    joint_flags = plant.fmu.array("jointLimit")
-    limits_out = plant.fmu.booleans(joint_flags)
-    joints = ["q" + name[len("jointLimit"):] for name in joint_flags]
-    lim_names = {k: ctl.fmu.array(f"limits.{k}") for k in ("torque", "tau")}
-    lim = ctl.fmu.reals(["limits.thrustMin", "limits.thrustMax"] + lim_names["torque"] + lim_names["tau"]).get()
-    nt = len(lim_names["torque"])
-    limits = {"thrust": (float(lim[0]), float(lim[1])), "torque": [float(x) for x in lim[2:2 + nt]],
-              "tau": [float(x) for x in lim[2 + nt:]]}
-    n = int(round((t_end - t0) / dt))
-    # one point and step more than the rows: the last row of a gs master steps the controller
-    times, steps = communication_points(clock, t0, dt, n + 1)
-    data = np.full((n + 1, len(COLUMNS)), np.nan)
-    # the end-effector error is the plant's ee.position against the paper's reference (28),
-    # computed here independently of the controller (reference.py), with the SSD's reference.*
-    ref_params = reference.parameters(ctl.fmu.path, {k: v for k, v in system.parameters.get("controller", {}).items()
-                                                     if k.startswith("reference.")})
-    x_ed = reference.x_ed(times[:n + 1], ref_params)
-    s_ee = np.array([plant.out_names.index(x) for x in interface.array(plant.out_names, "ee.position")])
-    c_law_time = ctl.out_names.index("sampling.lawTime")
-    b_xed, b_err = slices["x_ed"], slices["ee_err"]
-    fills = [(c, slices[c.name], slices[c.name + INPUT]) for c in comps.values()]
-    first_flag: dict[str, float] = {}
-    last_flags = bytes(limits_out.values.nbytes)
 
-    def sample_joint_limits(t):
+def _non_finite(group):
+    """The first component of `group` with a non-finite output (a sum is NaN or inf then:
+    one reduction per component; outputs are far from overflowing a sum)."""
+    for c in group:
+        if not math.isfinite(c.out.values.sum()):
+            return c
+    return None
+
+
+class _Run:
+    """A run's state and the calls the protocols make (master.rs's Run): the components, the
+    layout, the clock, the plant's joint-limit flags."""
+
+    def __init__(self, comps, lay: _Layout, times, steps, dt):
+        self.comps, self.lay = comps, lay
+        self.ft, self.nft, self.nft_in, self.dep_comps = lay.ft, lay.nft, lay.nft_in, lay.dep_comps
+        self.times, self.steps, self.dt = times, steps, dt
+        self.plant = comps["plant"]
+        joint_flags = self.plant.fmu.array("jointLimit")
+        self.limits_out = self.plant.fmu.booleans(joint_flags)
+        self.joints = ["q" + name[len("jointLimit"):] for name in joint_flags]
+        self.first_flag: dict[str, float] = {}
+        self.last_flags = bytes(self.limits_out.values.nbytes)
+
+    def sample_joint_limits(self, t):
         """The plant's jointLimit[k] at communication point t: the first time each is true
         (looked at only when a flag changed)."""
-        nonlocal last_flags
         try:
-            flags = limits_out.get()
+            flags = self.limits_out.get()
         except HarnessError:  # an instance in the error state
             return
         b = flags.tobytes()
-        if b != last_flags:
-            last_flags = b
+        if b != self.last_flags:
+            self.last_flags = b
             for j in np.flatnonzero(flags):
-                first_flag.setdefault(joints[j], _row_time(t))
+                self.first_flag.setdefault(self.joints[j], _row_time(t))
 
-    def step(c, k):
+    def step(self, c, k):
         try:
-            c.fmu.do_step(times[k], steps[k])
+            c.fmu.do_step(self.times[k], self.steps[k])
         finally:
-            if c is plant:
-                sample_joint_limits(times[k + 1])
+            if c is self.plant:
+                self.sample_joint_limits(self.times[k + 1])
 
-    def read_dep():
-        for c in dep_comps:
+    def read_dep(self):
+        buf, slices = self.lay.buf, self.lay.slices
+        for c in self.dep_comps:
             c.dep.get()
             buf[slices[c.name + ":dep"]] = c.dep.values
 
-    def observe_dep_after(k):
+    def observe_dep_after(self, k):
         """The last row under a conforming master: the input-dependent outputs need a step
         under the row's inputs; one more step of those components, not recorded otherwise."""
-        for c in dep_comps:
+        buf, slices = self.lay.buf, self.lay.slices
+        for c in self.dep_comps:
             sl = slices[c.name + ":dep"]
             try:
                 if c.inp is None or not np.all(np.isfinite(c.in_buf)):
                     raise HarnessError("non-finite inputs")
                 c.inp.set(c.in_buf)
-                c.fmu.do_step(times[k], dt)
+                c.fmu.do_step(self.times[k], self.dt)
                 buf[sl] = c.dep.get()
             except HarnessError:
                 buf[sl] = np.nan
 
-    def non_finite(group):
-        """The first component of `group` with a non-finite output (a sum is NaN or inf then:
-        one reduction per component; outputs are far from overflowing a sum)."""
-        for c in group:
-            if not math.isfinite(c.out.values.sum()):
-                return c
-        return None
+    def initial_exchange(self, t0):
+        """In initialization mode: the non-feedthrough components' outputs, then the
+        feedthrough components in dependency order (inputs set, outputs read)."""
+        for c in self.nft:
+            c.out.get()
+        for c in self.ft:
+            if c.inp is not None:
+                c.inp.set(c.inputs())
+            c.out.get()
+        for c in self.comps.values():
+            c.fmu.exit_initialization()
+        self.sample_joint_limits(t0)
 
-    # initial exchange in initialization mode: the non-feedthrough components' outputs, then
-    # the feedthrough components in dependency order (inputs set, outputs read)
-    for c in nft:
+
+# each protocol in three phases of the communication step from t_k (master.rs's `match master`
+# arms): `outputs` (every component's outputs at t as this master transfers them; a reason
+# when some are non-finite), `inputs` (the inputs for the step from t: the harness's lag
+# advances here, once per step), `step` (after the row is logged: the steps and the exchange)
+
+
+def _inputs(r: _Run, k):
+    for c in r.nft_in:
+        c.inputs()
+
+
+def _feedthrough_outputs(r: _Run, k) -> str:
+    for c in r.nft:
         c.out.get()
-    for c in ft:
+    bad = _non_finite(r.nft)
+    if bad is not None:
+        return f"non-finite {bad.name} outputs at t = {r.times[k]:.3f} s"
+    for c in r.ft:
         if c.inp is not None:
             c.inp.set(c.inputs())
         c.out.get()
-    for c in comps.values():
-        c.fmu.exit_initialization()
-    sample_joint_limits(t0)
+    return ""
+
+
+def _feedthrough_step(r: _Run, k):
+    for c in r.ft:
+        r.step(c, k)
+    for c in r.nft:
+        r.step(c, k)
+
+
+def _gs_outputs(r: _Run, k) -> str:
+    # the feedthrough components' inputs hold the values since the last step (or initialization)
+    for c in r.ft:
+        r.step(c, k)
+        c.out.get()
+    return ""
+
+
+def _gs_step(r: _Run, k):
+    for c in r.nft_in:
+        c.inp.set(c.in_buf)
+    for c in r.nft:
+        r.step(c, k)
+    for c in r.nft:
+        c.out.get()
+    r.read_dep()
+    for c in r.ft:
+        if c.inp is not None:
+            c.inp.set(c.inputs())
+
+
+def _jacobi_outputs(r: _Run, k) -> str:
+    return ""  # the outputs read after the last step
+
+
+def _jacobi_inputs(r: _Run, k):
+    _inputs(r, k)
+    for c in r.ft:
+        if c.inp is not None:
+            c.inputs()
+
+
+def _jacobi_step(r: _Run, k):
+    for c in r.nft_in:
+        c.inp.set(c.in_buf)
+    for c in r.ft:
+        if c.inp is not None:
+            c.inp.set(c.in_buf)
+    for c in r.ft:
+        r.step(c, k)
+    for c in r.nft:
+        r.step(c, k)
+    for c in r.nft:
+        c.out.get()
+    r.read_dep()
+    for c in r.ft:
+        c.out.get()
+
+
+@dataclass(frozen=True)
+class _Protocol:
+    outputs: object
+    inputs: object
+    step: object
+    conforming: bool  # FMI 2.0 §4.2.4: no output read after an input set before the step
+
+
+PROTOCOLS = {
+    "feedthrough": _Protocol(_feedthrough_outputs, _inputs, _feedthrough_step, conforming=False),
+    "gs": _Protocol(_gs_outputs, _inputs, _gs_step, conforming=True),
+    "jacobi": _Protocol(_jacobi_outputs, _jacobi_inputs, _jacobi_step, conforming=True),
+}
+
+
+def _loop(r: _Run, proto: _Protocol, x_ed, data, n, s_ee, c_law_time, progress):
+    """The communication steps under `proto` (master.rs's loop in `run_into`), the rows into
+    `data`: (diverged, reason, max |sampling.lawTime - t|, the last row written)."""
+    lay, plant, ctl = r.lay, r.plant, r.comps["controller"]
+    buf, slices, gather = lay.buf, lay.slices, lay.gather
+    b_xed, b_err = slices["x_ed"], slices["ee_err"]
+    fills = [(c, slices[c.name], slices[c.name + INPUT]) for c in r.comps.values()]
+    feedthrough = not proto.conforming
     diverged, reason = False, ""
     law_time_offset = 0.0
-    conforming = master != "feedthrough"
-    wall0 = time.perf_counter()
     k_done = -1
     try:
         for k in range(n + 1):
-            t = times[k]
+            t = r.times[k]
             last = k == n
-            # every component's outputs at t, as this master transfers them
-            if master == "feedthrough":
-                for c in nft:
-                    c.out.get()
-                bad = non_finite(nft)
-                if bad is not None:
-                    diverged, reason = True, f"non-finite {bad.name} outputs at t = {t:.3f} s"
-                    break
-                for c in ft:
-                    if c.inp is not None:
-                        c.inp.set(c.inputs())
-                    c.out.get()
-            elif master == "gs":
-                # the feedthrough components' inputs hold the values since the last step (or initialization)
-                for c in ft:
-                    step(c, k)
-                    c.out.get()
-            # the inputs for the step from t (the harness's lag advances here, once per step)
-            for c in nft_in:
-                c.inputs()
-            if master == "jacobi":
-                for c in ft:
-                    if c.inp is not None:
-                        c.inputs()
+            reason = proto.outputs(r, k)
+            if reason:
+                diverged = True
+                break
+            proto.inputs(r, k)
             for c, sl_out, sl_in in fills:
                 buf[sl_out] = c.out.values
                 buf[sl_in] = c.in_buf
-            ft_bad = non_finite(ft) is not None
-            if master == "feedthrough" and not ft_bad:
+            ft_bad = _non_finite(r.ft) is not None
+            if feedthrough and not ft_bad:
                 # the inputs are the outputs read so far, all finite (the others checked above)
-                for c in nft_in:
+                for c in r.nft_in:
                     c.inp.set(c.in_buf)
-                read_dep()
+                r.read_dep()
             else:
-                buf[dep_pos] = np.nan  # known after the step (conforming masters)
+                buf[lay.dep_pos] = np.nan  # known after the step (conforming masters)
             ee_err = plant.out.values[s_ee] - x_ed[k]
             law_time_offset = max(law_time_offset, abs(ctl.out.values[c_law_time] - t))
             buf[0] = t
@@ -573,51 +686,51 @@ def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag
             if stop:
                 diverged, reason = True, f"end-effector error {err:.3g} m at t = {t:.3f} s"
             if stop or last:
-                if conforming and dep_comps:
-                    observe_dep_after(k)
-                    data[k, dep_cols] = buf[dep_gather]
+                if proto.conforming and r.dep_comps:
+                    r.observe_dep_after(k)
+                    data[k, lay.dep_cols] = buf[lay.dep_gather]
                 break
-            if master == "feedthrough":
-                for c in ft:
-                    step(c, k)
-                for c in nft:
-                    step(c, k)
-            elif master == "gs":
-                for c in nft_in:
-                    c.inp.set(c.in_buf)
-                for c in nft:
-                    step(c, k)
-                for c in nft:
-                    c.out.get()
-                read_dep()
-                for c in ft:
-                    if c.inp is not None:
-                        c.inp.set(c.inputs())
-            else:
-                for c in nft_in:
-                    c.inp.set(c.in_buf)
-                for c in ft:
-                    if c.inp is not None:
-                        c.inp.set(c.in_buf)
-                for c in ft:
-                    step(c, k)
-                for c in nft:
-                    step(c, k)
-                for c in nft:
-                    c.out.get()
-                read_dep()
-                for c in ft:
-                    c.out.get()
-            if conforming:
-                data[k, dep_cols] = buf[dep_gather]
-                bad = non_finite(nft)
+            proto.step(r, k)
+            if proto.conforming:
+                data[k, lay.dep_cols] = buf[lay.dep_gather]
+                bad = _non_finite(r.nft)
                 if bad is not None:
-                    diverged, reason = True, f"non-finite {bad.name} outputs at t = {t + dt:.3f} s"
+                    diverged, reason = True, f"non-finite {bad.name} outputs at t = {t + r.dt:.3f} s"
                     break
             if progress is not None:
                 progress(k + 1, n)
     except HarnessError as e:
         diverged, reason = True, str(e)
+    return diverged, reason, law_time_offset, k_done
+
+
+def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag, clock="kh") -> Result:
+    dt, t0 = system.step, system.start_time
+    t_end = system.stop_time if t_end is None else t_end
+    plant, ctl = comps["plant"], comps["controller"]
+    into = _validate(system, comps)
+    lay = _layout(system, comps, into, _logged(comps), harness_lag, dt)
+    n = int(round((t_end - t0) / dt))
+    # one point and step more than the rows: the last row of a gs master steps the controller
+    times, steps = communication_points(clock, t0, dt, n + 1)
+    r = _Run(comps, lay, times, steps, dt)
+    # the controller's actuator limits (in initialization mode)
+    lim_names = {k: ctl.fmu.array(f"limits.{k}") for k in ("torque", "tau")}
+    lim = ctl.fmu.reals(["limits.thrustMin", "limits.thrustMax"] + lim_names["torque"] + lim_names["tau"]).get()
+    nt = len(lim_names["torque"])
+    limits = {"thrust": (float(lim[0]), float(lim[1])), "torque": [float(x) for x in lim[2:2 + nt]],
+              "tau": [float(x) for x in lim[2 + nt:]]}
+    data = np.full((n + 1, len(COLUMNS)), np.nan)
+    # the end-effector error is the plant's ee.position against the paper's reference (28),
+    # computed here independently of the controller (reference.py), with the SSD's reference.*
+    ref_params = reference.parameters(ctl.fmu.path, {k: v for k, v in system.parameters.get("controller", {}).items()
+                                                     if k.startswith("reference.")})
+    x_ed = reference.x_ed(times[:n + 1], ref_params)
+    s_ee = np.array([plant.out_names.index(x) for x in interface.array(plant.out_names, "ee.position")])
+    c_law_time = ctl.out_names.index("sampling.lawTime")
+    r.initial_exchange(t0)
+    wall0 = time.perf_counter()
+    diverged, reason, law_time_offset, k_done = _loop(r, PROTOCOLS[master], x_ed, data, n, s_ee, c_law_time, progress)
     wall = time.perf_counter() - wall0
     # how the controller read the master: predicting (Jacobi) or not, and the evidence
     try:
@@ -627,6 +740,6 @@ def _run(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag
         order, predicting = None, None
     return Result(scenario=scenario, data=data[:k_done + 1], diverged=diverged, reason=reason, wall_time=wall,
                   time_in_fmus=sum(c.fmu.time_in_fmu for c in comps.values()), plant_warnings=plant.fmu.warnings(),
-                  limits=limits, joint_limits=first_flag, master=master, law_time_offset=law_time_offset,
+                  limits=limits, joint_limits=r.first_flag, master=master, law_time_offset=law_time_offset,
                   controller_order={"predicting": predicting, "order_coefficient": order}, ssp=ssp_name,
                   lag_where=None if scenario.lag is None else scenario.lag.where)

@@ -13,8 +13,8 @@ import functools
 
 import numpy as np
 
-from .cosim import COL, EE_DIVERGED_M, Result
 from .scenario import Metrics
+from .timeseries import COL, EE_DIVERGED_M, Result
 
 SATURATION_FROM = 1.0  # s: saturated_fraction_after_1s, ..._outside_windows
 RECOVERED_FROM = 13.0  # s: ee_position_error_after_13s_max_m

@@ -8,7 +8,7 @@ import amfmu
 
 PACKAGE = Path(amfmu.__file__).resolve().parent
 MAX_LINES = 520
-STILL_LONG = {"amfmu.native", "amfmu.replay"}  # being split
+STILL_LONG = {"amfmu.replay"}  # being split
 
 
 def _modules() -> dict[str, Path]:

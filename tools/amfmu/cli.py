@@ -1,11 +1,11 @@
 """Command line (`amfmu` or `python -m amfmu`): `run [all | SCENARIO ...]`, `ssp`, `masters`, `list`, `bench`.
 
 Only the parsing and the dispatch: what each command does is in its module (results: run, ssp,
-list, bench; comparison: masters; replay: view; sweep; hashes; native)."""
+list, bench; comparison: masters; replay: view; sweep; hashes; native_cli: native)."""
 import argparse
 import sys
 
-from . import comparison, cosim, hashes, native, replay, results, scenario, sweep
+from . import comparison, cosim, hashes, native_cli, replay, results, scenario, sweep
 from .fmu import HarnessError
 from .interface import ROOT, SSP_DIR
 
@@ -47,9 +47,9 @@ def main(argv=None):
     replay.add_parser(sub)
     sweep.add_parser(sub)
     hashes.add_parser(sub)
-    native.add_parser(sub)
+    native_cli.add_parser(sub)
     args = ap.parse_args(argv)
-    commands = {"native": native.cmd, "view": replay.cmd_view, "sweep": sweep.cmd, "hashes": hashes.cmd,
+    commands = {"native": native_cli.cmd, "view": replay.cmd_view, "sweep": sweep.cmd, "hashes": hashes.cmd,
                 "list": results.cmd_list, "bench": results.cmd_bench, "masters": comparison.cmd_masters,
                 "ssp": results.cmd_ssp, "run": results.cmd_run}
     try:

@@ -8,7 +8,6 @@ import amfmu
 
 PACKAGE = Path(amfmu.__file__).resolve().parent
 MAX_LINES = 520
-STILL_LONG = {"amfmu.replay"}  # being split
 
 
 def _modules() -> dict[str, Path]:
@@ -104,6 +103,6 @@ def test_no_source_file_is_long_without_a_reason():
         if n > MAX_LINES:
             doc = ast.get_docstring(ast.parse(path.read_text())) or ""
             first = doc.splitlines()[0] if doc else ""
-            if "long:" not in first.lower() and mod not in STILL_LONG:
+            if "long:" not in first.lower():
                 long[mod] = n
     assert not long, f"over {MAX_LINES} lines without 'long: <why>' in the docstring's first line: {long}"

@@ -11,20 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import interface, reference
+from . import interface, reference, timeseries
 from .fmu import Fmu, HarnessError
-from .timeseries import (
-    COLUMNS,
-    EE_DIVERGED_M,
-    EXTRA_READS,
-    INPUT,
-    FirstOrderLag,
-    Result,
-    _row_time,
-    communication_points,
-    source,
-    vec,
-)
+from .timeseries import COLUMNS, EXTRA_READS, INPUT, Result, source, vec
 
 
 class _Component:
@@ -40,7 +29,7 @@ class _Component:
         self.out = self.dep = self.inp = None
         self.sources = []  # (source _Component, input indices, its output indices)
         self.linear = None  # (factor, offset) per input, when a connection into it transforms
-        self.lag = None  # (FirstOrderLag, input indices): the harness's lag
+        self.lag = None  # (timeseries.FirstOrderLag, input indices): the harness's lag
         self.in_buf = np.zeros(0)
         self.deps: dict[str, set | None] = {}  # output -> the inputs it depends on (None: all)
 
@@ -182,7 +171,7 @@ def _layout(system, comps, into, logged_in, harness_lag, dt) -> _Layout:
                 fed = [cn.end_connector for cn in into["plant"] if cn.start == "controller"]
                 raise HarnessError(f"lag channel '{ch}' is not a command (one of {', '.join(fed)})")
             idx.append(plant.in_names.index(ch))
-        plant.lag = (FirstOrderLag(harness_lag.time_constant, dt), np.array(idx))
+        plant.lag = (timeseries.FirstOrderLag(harness_lag.time_constant, dt), np.array(idx))
     ft = _topological(list(comps.values()))
     nft = [c for c in comps.values() if not c.feedthrough]
     nft_in = [c for c in nft if c.inp is not None]
@@ -265,7 +254,7 @@ class _Run:
         if b != self.last_flags:
             self.last_flags = b
             for j in np.flatnonzero(flags):
-                self.first_flag.setdefault(self.joints[j], _row_time(t))
+                self.first_flag.setdefault(self.joints[j], timeseries._row_time(t))
 
     def step(self, c, k):
         try:
@@ -348,14 +337,20 @@ def _gs_outputs(r: _Run, k) -> str:
     return ""
 
 
-def _gs_step(r: _Run, k):
-    for c in r.nft_in:
-        c.inp.set(c.in_buf)
+def _step_nft(r: _Run, k):
+    """The non-feedthrough components step from t, then their outputs are read (with the
+    input-dependent ones), as both conforming protocols do after the inputs are set."""
     for c in r.nft:
         r.step(c, k)
     for c in r.nft:
         c.out.get()
     r.read_dep()
+
+
+def _gs_step(r: _Run, k):
+    for c in r.nft_in:
+        c.inp.set(c.in_buf)
+    _step_nft(r, k)
     for c in r.ft:
         if c.inp is not None:
             c.inp.set(c.inputs())
@@ -380,11 +375,7 @@ def _jacobi_step(r: _Run, k):
             c.inp.set(c.in_buf)
     for c in r.ft:
         r.step(c, k)
-    for c in r.nft:
-        r.step(c, k)
-    for c in r.nft:
-        c.out.get()
-    r.read_dep()
+    _step_nft(r, k)
     for c in r.ft:
         c.out.get()
 
@@ -443,7 +434,7 @@ def _loop(r: _Run, proto: _Protocol, x_ed, data, n, s_ee, c_law_time, progress):
             np.take(buf, gather, out=data[k])
             k_done = k
             err = np.linalg.norm(ee_err)
-            stop = ft_bad or err > EE_DIVERGED_M
+            stop = ft_bad or err > timeseries.EE_DIVERGED_M
             if stop:
                 diverged, reason = True, f"end-effector error {err:.3g} m at t = {t:.3f} s"
             if stop or last:
@@ -475,7 +466,7 @@ def run_components(system, comps, scenario, ssp_name, progress, t_end, master, h
     lay = _layout(system, comps, into, _logged(comps), harness_lag, dt)
     n = int(round((t_end - t0) / dt))
     # one point and step more than the rows: the last row of a gs master steps the controller
-    times, steps = communication_points(clock, t0, dt, n + 1)
+    times, steps = timeseries.communication_points(clock, t0, dt, n + 1)
     r = _Run(comps, lay, times, steps, dt)
     # the controller's actuator limits (in initialization mode)
     lim_names = {k: ctl.fmu.array(f"limits.{k}") for k in ("torque", "tau")}

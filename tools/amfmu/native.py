@@ -1,7 +1,7 @@
 """The native master (the Rust crate tools/master, binary `amfmu-master`) as the harness calls
 it: `run` is cosim.run with the co-simulation loop in Rust, and gives the same cosim.Result.
 
-The binary runs the SSP file itself, with the same three protocols as cosim.py and the same
+The binary runs the SSP file itself, with the same three protocols as cosim.py (master.py) and the same
 fmi2 calls in the same order with the same values (tools/master/src/master.rs), so that the same
 protocol gives the FMPy harness's trajectory. What the harness adds to the SSP system it gets
 here as a plan (JSON): the time series' columns as cosim.SOURCES names them (cosim.COLUMNS), the

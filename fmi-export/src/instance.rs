@@ -1,10 +1,11 @@
 //! One FMU instance: the FMI 2.0 co-simulation state machine over a [`FmuModel`], in safe
 //! Rust. Every method returns `Ok(status)` or `Err(message)`; the C layer (`api`) logs the
-//! message, moves the instance to the error state and returns `fmi2Error`.
+//! message, moves the instance to the error state and returns `fmi2Error`. FMU states
+//! (save, check, restore) are in `fmu_state.rs`.
 
 use crate::logger::{Logger, CATEGORIES, DISCARD, OK, WARNING};
 use crate::model::{Context, FmuModel};
-use crate::values::{Reader, Values, Writer};
+use crate::values::Values;
 use fmi_sys::fmi2::fmi2Status;
 use model_description::{Causality, VarType, Variable, Vr};
 use std::ffi::CString;
@@ -21,10 +22,10 @@ pub enum Phase {
 }
 
 impl Phase {
-    fn code(self) -> u8 {
+    pub(crate) fn code(self) -> u8 {
         self as u8
     }
-    fn from_code(c: u8) -> Option<Phase> {
+    pub(crate) fn from_code(c: u8) -> Option<Phase> {
         use Phase::*;
         [Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, Fatal].get(c as usize).copied()
     }
@@ -34,9 +35,6 @@ impl Phase {
 }
 
 pub(crate) const INSTANCE_MAGIC: u64 = 0x464d_4932_4353_494e; // "FMI2CSIN"
-pub(crate) const STATE_MAGIC: &[u8; 8] = b"AMFMUST\0";
-/// Version of the serialized FMU state layout.
-pub const STATE_VERSION: u32 = 2;
 
 pub struct Instance<M: FmuModel> {
     pub(crate) magic: u64,
@@ -96,7 +94,7 @@ impl<M: FmuModel> Instance<M> {
         })
     }
 
-    fn status(&self) -> fmi2Status {
+    pub(crate) fn status(&self) -> fmi2Status {
         if self.log.warned.replace(false) {
             WARNING
         } else {
@@ -127,11 +125,11 @@ impl<M: FmuModel> Instance<M> {
     /// Every output is finite, or the call fails naming the first that is not: whatever a
     /// model computes, no NaN or Inf leaves the FMU with fmi2OK.
     fn check_outputs(&self) -> Result<(), String> {
-        match self.real_outputs.iter().find(|&&vr| !self.values.real[vr as usize].is_finite()) {
+        match self.real_outputs.iter().find(|&&vr| !self.values.real[vr].is_finite()) {
             None => Ok(()),
             Some(&vr) => {
                 let name = M::description().table.get(vr).map_or("?", |v| v.name.as_str());
-                Err(format!("output '{name}' = {} is not finite", self.values.real[vr as usize]))
+                Err(format!("output '{name}' = {} is not finite", self.values.real[vr]))
             }
         }
     }
@@ -187,7 +185,7 @@ impl<M: FmuModel> Instance<M> {
         }
         self.refresh(F)?;
         for (o, vr) in out.iter_mut().zip(vrs) {
-            *o = self.values.real[*vr as usize];
+            *o = self.values.real[*vr];
         }
         Ok(self.status())
     }
@@ -200,7 +198,7 @@ impl<M: FmuModel> Instance<M> {
         }
         self.refresh(F)?;
         for (o, vr) in out.iter_mut().zip(vrs) {
-            *o = self.values.integer[*vr as usize];
+            *o = self.values.integer[*vr];
         }
         Ok(self.status())
     }
@@ -213,7 +211,7 @@ impl<M: FmuModel> Instance<M> {
         }
         self.refresh(F)?;
         for (o, vr) in out.iter_mut().zip(vrs) {
-            *o = self.values.boolean[*vr as usize];
+            *o = self.values.boolean[*vr];
         }
         Ok(self.status())
     }
@@ -228,7 +226,7 @@ impl<M: FmuModel> Instance<M> {
         self.refresh(F)?;
         self.string_out.clear();
         for vr in vrs {
-            let s = &self.values.string[*vr as usize];
+            let s = &self.values.string[*vr];
             self.string_out.push(CString::new(s.replace('\0', "")).unwrap());
         }
         Ok(self.status())
@@ -252,7 +250,7 @@ impl<M: FmuModel> Instance<M> {
             }
         }
         for (vr, x) in vrs.iter().zip(vals) {
-            self.values.real[*vr as usize] = *x;
+            self.values.real[*vr] = *x;
         }
         self.mark_set(vrs);
         Ok(self.status())
@@ -269,7 +267,7 @@ impl<M: FmuModel> Instance<M> {
             }
         }
         for (vr, x) in vrs.iter().zip(vals) {
-            self.values.integer[*vr as usize] = *x;
+            self.values.integer[*vr] = *x;
         }
         self.mark_set(vrs);
         Ok(self.status())
@@ -282,7 +280,7 @@ impl<M: FmuModel> Instance<M> {
             self.check_set(F, *vr, VarType::Boolean)?;
         }
         for (vr, x) in vrs.iter().zip(vals) {
-            self.values.boolean[*vr as usize] = *x;
+            self.values.boolean[*vr] = *x;
         }
         self.mark_set(vrs);
         Ok(self.status())
@@ -295,7 +293,7 @@ impl<M: FmuModel> Instance<M> {
             self.check_set(F, *vr, VarType::String)?;
         }
         for (vr, x) in vrs.iter().zip(vals) {
-            self.values.string[*vr as usize] = x.clone();
+            self.values.string[*vr] = x.clone();
         }
         self.mark_set(vrs);
         Ok(self.status())
@@ -415,128 +413,6 @@ impl<M: FmuModel> Instance<M> {
                 self.log.enabled[i] = on;
             }
         }
-        Ok(self.status())
-    }
-
-    const STATE_PHASES: [Phase; 5] =
-        [Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated];
-
-    /// The complete instance state as a self-describing byte buffer (header, payload, checksum).
-    pub fn save_state(&mut self, func: &str) -> Result<Vec<u8>, String> {
-        self.expect(func, &Self::STATE_PHASES)?;
-        let mut p = Writer::default();
-        p.u8(self.phase.code());
-        p.f64(self.time);
-        p.f64(self.start_time);
-        p.u8(self.stop_time.is_some() as u8);
-        p.f64(self.stop_time.unwrap_or(0.0));
-        p.u8(self.dirty as u8);
-        p.f64(self.inputs_time);
-        self.values.save(&mut p);
-        let mut m = Writer::default();
-        self.model.save(&mut m);
-        p.bytes(&m.buf);
-        let guid = &M::description().guid;
-        let mut w = Writer::default();
-        w.buf.extend_from_slice(STATE_MAGIC);
-        w.u32(STATE_VERSION);
-        w.str(guid);
-        w.bytes(&p.buf);
-        w.u64(model_description::fnv1a(&p.buf, 0));
-        Ok(w.buf)
-    }
-
-    /// Checks header, version, GUID and checksum; returns the payload.
-    pub fn check_state(bytes: &[u8]) -> Result<&[u8], String> {
-        let mut r = Reader::new(bytes);
-        let magic = r.buf.get(..8).ok_or("FMU state is truncated")?;
-        if magic != STATE_MAGIC {
-            return Err("buffer is not an FMU state of this FMU (bad magic)".into());
-        }
-        r.buf = &r.buf[8..];
-        let version = r.u32()?;
-        if version != STATE_VERSION {
-            return Err(format!("FMU state has version {version}, this FMU reads version {STATE_VERSION}"));
-        }
-        let guid = r.str()?;
-        if guid != M::description().guid {
-            return Err(format!("FMU state belongs to GUID {guid}, not to this FMU ({})", M::description().guid));
-        }
-        let payload = r.bytes()?;
-        let sum = r.u64()?;
-        r.finish()?;
-        if sum != model_description::fnv1a(payload, 0) {
-            return Err("FMU state is corrupt (checksum mismatch)".into());
-        }
-        Ok(payload)
-    }
-
-    /// A restored state is validated as a set would be: times finite, every Real finite,
-    /// every Real and Integer within its [min, max].
-    fn check_restored(func: &str, values: &Values, times: [(&str, f64); 4]) -> Result<(), String> {
-        for (what, t) in times {
-            if !t.is_finite() {
-                return Err(format!("{func}: FMU state has {what} = {t} (not finite)"));
-            }
-        }
-        for v in &M::description().table.vars {
-            let x = match v.ty {
-                VarType::Real => values.real[v.vr as usize],
-                VarType::Integer => values.integer[v.vr as usize] as f64,
-                _ => continue,
-            };
-            if !x.is_finite() {
-                return Err(format!("{func}: FMU state has '{}' = {x} (not finite)", v.name));
-            }
-            if v.min.is_some_and(|lo| x < lo) || v.max.is_some_and(|hi| x > hi) {
-                return Err(format!(
-                    "{func}: FMU state has '{}' = {x}, outside [{}, {}]",
-                    v.name,
-                    v.min.unwrap_or(f64::NEG_INFINITY),
-                    v.max.unwrap_or(f64::INFINITY)
-                ));
-            }
-        }
-        Ok(())
-    }
-
-    pub fn load_state(&mut self, func: &str, bytes: &[u8]) -> R {
-        // (after fmi2Error too: restoring a good state is how a master recovers)
-        let mut allowed = Self::STATE_PHASES.to_vec();
-        allowed.push(Phase::Error);
-        self.expect(func, &allowed)?;
-        let payload = Self::check_state(bytes).map_err(|e| format!("{func}: {e}"))?;
-        let f = |e: String| format!("{func}: {e}");
-        let mut r = Reader::new(payload);
-        let phase = Phase::from_code(r.u8().map_err(f)?).ok_or_else(|| format!("{func}: FMU state has an unknown phase"))?;
-        let time = r.f64().map_err(f)?;
-        let start = r.f64().map_err(f)?;
-        let has_stop = r.u8().map_err(f)? != 0;
-        let stop = r.f64().map_err(f)?;
-        let dirty = r.u8().map_err(f)? != 0;
-        let inputs_time = r.f64().map_err(f)?;
-        let mut values = self.values.clone();
-        values.load(&mut r).map_err(f)?;
-        let mbytes = r.bytes().map_err(f)?;
-        r.finish().map_err(f)?;
-        Self::check_restored(
-            func,
-            &values,
-            [("the time", time), ("the start time", start), ("the stop time", stop), ("the inputs' time", inputs_time)],
-        )?;
-        if matches!(phase, Phase::Error | Phase::Fatal) {
-            return Err(format!("{func}: FMU state has phase {phase:?}, which no fmi2GetFMUstate saves"));
-        }
-        let mut mr = Reader::new(mbytes);
-        self.model.load(&values, &mut mr, phase.initialized()).map_err(f)?;
-        mr.finish().map_err(f)?;
-        self.values = values;
-        self.phase = phase;
-        self.time = time;
-        self.start_time = start;
-        self.stop_time = has_stop.then_some(stop);
-        self.dirty = dirty;
-        self.inputs_time = inputs_time;
         Ok(self.status())
     }
 

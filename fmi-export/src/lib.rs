@@ -8,6 +8,7 @@
 
 pub mod api;
 mod export;
+pub mod fmu_state;
 pub mod instance;
 pub mod logger;
 pub mod model;
@@ -15,11 +16,12 @@ pub mod uri;
 pub mod values;
 
 pub use fmi_sys;
-pub use instance::{Instance, Phase, STATE_VERSION};
+pub use fmu_state::STATE_VERSION;
+pub use instance::{Instance, Phase};
 pub use logger::{Logger, CATEGORIES};
 pub use model::{Context, FmuModel};
 pub use model_description;
-pub use values::{Reader, Values, Writer};
+pub use values::{ByVr, Reader, Values, Writer};
 
 use model_description::ModelInfo;
 

@@ -1,24 +1,63 @@
 //! Variable values, indexed by value reference, and the byte codec used for FMU states.
 
-use model_description::{Start, Table};
+use model_description::{Start, Table, Vr};
+use std::ops::{Deref, DerefMut, Index, IndexMut};
+
+/// The values of one type, indexed by value reference: `v.real[r.k_r]` (a slice otherwise:
+/// `len`, `iter`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ByVr<T>(pub Vec<T>);
+
+impl<T> Index<Vr> for ByVr<T> {
+    type Output = T;
+    #[inline]
+    fn index(&self, vr: Vr) -> &T {
+        &self.0[vr as usize]
+    }
+}
+
+impl<T> IndexMut<Vr> for ByVr<T> {
+    #[inline]
+    fn index_mut(&mut self, vr: Vr) -> &mut T {
+        &mut self.0[vr as usize]
+    }
+}
+
+impl<T> Deref for ByVr<T> {
+    type Target = [T];
+    fn deref(&self) -> &[T] {
+        &self.0
+    }
+}
+
+impl<T> DerefMut for ByVr<T> {
+    fn deref_mut(&mut self) -> &mut [T] {
+        &mut self.0
+    }
+}
 
 /// The current value of every variable, indexed by value reference (one dense array per
 /// type; entries of other types are unused).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Values {
-    pub real: Vec<f64>,
-    pub integer: Vec<i32>,
-    pub boolean: Vec<bool>,
-    pub string: Vec<String>,
+    pub real: ByVr<f64>,
+    pub integer: ByVr<i32>,
+    pub boolean: ByVr<bool>,
+    pub string: ByVr<String>,
 }
 
 impl Values {
     /// Start values of the table (0 / false / "" where there is none).
     pub fn from_table(t: &Table) -> Self {
         let n = t.vars.len();
-        let mut v = Values { real: vec![0.0; n], integer: vec![0; n], boolean: vec![false; n], string: vec![String::new(); n] };
+        let mut v = Values {
+            real: ByVr(vec![0.0; n]),
+            integer: ByVr(vec![0; n]),
+            boolean: ByVr(vec![false; n]),
+            string: ByVr(vec![String::new(); n]),
+        };
         for var in &t.vars {
-            let i = var.vr as usize;
+            let i = var.vr;
             match &var.start {
                 Start::Real(x) => v.real[i] = *x,
                 Start::Integer(x) => v.integer[i] = *x,
@@ -32,24 +71,24 @@ impl Values {
 
     /// `n` consecutive reals starting at `vr`.
     #[inline]
-    pub fn reals(&self, vr: u32, n: usize) -> &[f64] {
-        &self.real[vr as usize..vr as usize + n]
+    pub fn reals(&self, vr: Vr, n: usize) -> &[f64] {
+        &self.real.0[vr as usize..vr as usize + n]
     }
 
     #[inline]
-    pub fn reals_mut(&mut self, vr: u32, n: usize) -> &mut [f64] {
-        &mut self.real[vr as usize..vr as usize + n]
+    pub fn reals_mut(&mut self, vr: Vr, n: usize) -> &mut [f64] {
+        &mut self.real.0[vr as usize..vr as usize + n]
     }
 
     /// `K` consecutive reals starting at `vr`, as an array.
     #[inline]
-    pub fn array<const K: usize>(&self, vr: u32) -> [f64; K] {
+    pub fn array<const K: usize>(&self, vr: Vr) -> [f64; K] {
         self.reals(vr, K).try_into().unwrap()
     }
 
     /// Writes consecutive reals starting at `vr`.
     #[inline]
-    pub fn set_reals(&mut self, vr: u32, xs: &[f64]) {
+    pub fn set_reals(&mut self, vr: Vr, xs: &[f64]) {
         self.reals_mut(vr, xs.len()).copy_from_slice(xs);
     }
 
@@ -59,7 +98,7 @@ impl Values {
         let mut k = self.clone();
         for var in &t.vars {
             if var.causality != model_description::Causality::Parameter {
-                let i = var.vr as usize;
+                let i = var.vr;
                 (k.real[i], k.integer[i], k.boolean[i]) = (0.0, 0, false);
                 k.string[i].clear();
             }
@@ -69,16 +108,16 @@ impl Values {
 
     pub(crate) fn save(&self, w: &mut Writer) {
         w.u32(self.real.len() as u32);
-        for x in &self.real {
+        for x in self.real.iter() {
             w.f64(*x);
         }
-        for x in &self.integer {
+        for x in self.integer.iter() {
             w.i32(*x);
         }
-        for x in &self.boolean {
+        for x in self.boolean.iter() {
             w.u8(*x as u8);
         }
-        for s in &self.string {
+        for s in self.string.iter() {
             w.str(s);
         }
     }

@@ -1,6 +1,9 @@
 //! Variables and helpers both FMUs share, so their tables and checks cannot drift apart:
 //! the robot description (`robotDescription`, `armature[k]`, `g`), the Table I actuator
-//! limits (`limits.*`), and reading 3-vectors and row-major 3×3 matrices from the values.
+//! limits (`limits.*`), and reading 3-vectors and row-major 3×3 matrices from the values;
+//! [`persist`]: a model's part of an FMU state, declared once.
+
+pub mod persist;
 
 use dynamics::scenario::{self, Limits};
 use dynamics::spatial::{Mat3, Vec3};
@@ -75,7 +78,7 @@ pub const BUNDLED_URDF_FILE: &str = "aerial_manipulator.urdf";
 /// source says so. A non-empty `robotDescription` is the path of a URDF file.
 pub fn load_robot(v: &Values, r: &RobotVrs, resources: Option<&std::path::Path>) -> Result<(AerialManipulator, String), String> {
     let armature = SVector::<f64, 7>::from_column_slice(v.reals(r.armature, 7));
-    let description = &v.string[r.robot_description as usize];
+    let description = &v.string[r.robot_description];
     let (mut model, source) = if !description.is_empty() {
         AerialManipulator::from_description(description, None, &armature).map_err(|e| format!("robotDescription: {e}"))?
     } else if let Some(dir) = resources {
@@ -95,7 +98,7 @@ pub fn load_robot(v: &Values, r: &RobotVrs, resources: Option<&std::path::Path>)
             .map_err(|e| format!("robotDescription: the compiled-in URDF: {e}"))?;
         (model, format!("the compiled-in copy of {BUNDLED_URDF_FILE} (no fmuResourceLocation was given)"))
     };
-    model.gravity = v.real[r.gravity as usize];
+    model.gravity = v.real[r.gravity];
     Ok((model, source))
 }
 
@@ -120,8 +123,8 @@ pub fn add_limits(t: &mut Table) -> LimitVrs {
 
 pub fn read_limits(v: &Values, r: &LimitVrs) -> Result<Limits, String> {
     let l = Limits {
-        thrust_min: v.real[r.thrust_min as usize],
-        thrust_max: v.real[r.thrust_max as usize],
+        thrust_min: v.real[r.thrust_min],
+        thrust_max: v.real[r.thrust_max],
         torque: v3(v, r.torque),
         tau: SVector::from_column_slice(v.reals(r.tau, 7)),
     };
@@ -287,11 +290,11 @@ impl CommandVrs {
     }
 
     pub fn read(&self, v: &Values) -> Commands {
-        Commands { thrust: v.real[self.thrust as usize], torque: v3(v, self.torque), tau: SVector::from_column_slice(v.reals(self.tau, 7)) }
+        Commands { thrust: v.real[self.thrust], torque: v3(v, self.torque), tau: SVector::from_column_slice(v.reals(self.tau, 7)) }
     }
 
     pub fn write(&self, v: &mut Values, c: &Commands) {
-        v.real[self.thrust as usize] = c.thrust;
+        v.real[self.thrust] = c.thrust;
         put3(v, self.torque, &c.torque);
         v.reals_mut(self.tau, 7).copy_from_slice(c.tau.as_slice());
     }

@@ -68,7 +68,7 @@ fn bench_fmi(c: &mut Criterion, x: &AerialManipulatorState) {
     let mut values = fmi_export::Values::from_table(&<ControllerFmu as fmi_export::FmuModel>::description().table);
     r.state.write(&mut values, x);
     let vrs = r.state.all();
-    let vals: Vec<f64> = vrs.iter().map(|&vr| values.real[vr as usize]).collect();
+    let vals: Vec<f64> = vrs.iter().map(|&vr| values.real[vr]).collect();
     let out_vrs = r.commands.all();
     let mut out = vec![0.0; out_vrs.len()];
     for (label, predict, read_first) in [

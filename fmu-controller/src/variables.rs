@@ -4,6 +4,7 @@
 
 use crate::law::ControllerParams;
 use crate::reference::ReferenceParams;
+use crate::sampling::HOLD_STEPS;
 use fmi_export::model_description::{variables, Var, Vr};
 use fmu_common::{add_limits, add_robot, CommandVrs, LimitVrs, RobotVrs, Side, StateVrs};
 
@@ -32,7 +33,7 @@ variables! {
         let kz_diag: Vec<f64> = (0..7).map(|k| d.task.kz[(k, k)]).collect();
         pub kz: Vr = t.add_vector(par("Kz", "N.m.s/rad", "Task velocity gains K_z (diagonal), eq (19)").min(0.0), &kz_diag);
         pub limits: LimitVrs = add_limits(&mut t);
-        pub saturate: Vr = t.add(Var::boolean("saturate").parameter().start_bool(true).describe("Saturate the commands to the limits"));
+        pub saturate: Vr = t.add(Var::boolean("saturate").parameter().start_bool(d.saturate).describe("Saturate the commands to the limits"));
         pub ref_center: Vr = t.add_vector(par("reference.center", "m", "Centre of the basic motion x_c, eq (28)"), rp.center.as_slice());
         pub ref_basic_amplitude: Vr = t.add(par("reference.basicAmplitude", "m", "Amplitude of the basic motion, eq (28)").start(rp.basic_amplitude));
         pub ref_basic_frequency: Vr = t.add(par("reference.basicFrequency", "rad/s", "Angular frequency of the basic motion, eq (28)").start(rp.basic_frequency));
@@ -51,10 +52,12 @@ variables! {
         pub robust_lag: Vr = t.add(
                 par("robust.lagTimeConstant", "s", "Beyond the paper: time constant of the thrust/torque lag to compensate (0 = off)")
                     .min(0.0)
-                    .start(0.0),
+                    .start(d.robust.lag_time_constant),
             );
         pub robust_observer: Vr = t.add(
-                par("robust.observerGain", "1/s", "Beyond the paper: bandwidth of the base-torque momentum observer (0 = off)").min(0.0).start(0.0),
+                par("robust.observerGain", "1/s", "Beyond the paper: bandwidth of the base-torque momentum observer (0 = off)")
+                    .min(0.0)
+                    .start(d.robust.observer_gain),
             );
         pub robust_sample_time: Vr = t.add(par("robust.sampleTime", "s", "Communication step the lag inversion assumes").min(1e-9).start(d.sample_time));
         pub predict: Vr = t.add(Var::boolean("sampling.predict").parameter().start_bool(d.predict).describe(
@@ -77,7 +80,7 @@ variables! {
                  keep predicting) or over the step before it (Gauss-Seidel, controller first: stop predicting, evaluate at the \
                  inputs' time): the residual of each prediction regressed on the acceleration of the command change",
             ));
-        pub hold_steps: Vr = t.add(Var::integer("startup.holdSteps").parameter().min(0.0).max(1e6).start_int(1).describe(
+        pub hold_steps: Vr = t.add(Var::integer("startup.holdSteps").parameter().min(0.0).max(1e6).start_int(HOLD_STEPS).describe(
                 "Until the first valid state arrives after initialization, and for at most this many steps, inputs that are all \
                          zero (connections a master zero-initialises before its first exchange, as FMPy's simulate_ssp does) are \
                          replaced by the inputs' start values (the start state), with flag.startupHold and a warning; 0: an error at \

@@ -43,22 +43,17 @@ pub fn build_plant(v: &Values, resources: Option<&std::path::Path>) -> Result<(P
     fmu_common::check_rotation("parameter base0.R", &rb)?;
     let limits = fmu_common::read_limits(v, &r.limits)?;
     let mut rotors = Vec::new();
-    if v.boolean[r.gyroscope as usize] {
+    if v.boolean[r.gyroscope] {
         for k in 0..2 {
             let axis = v3(v, r.rotor_axis[k]);
             if !(axis.norm() > 1e-9) {
                 return Err(format!("parameter rotor{}.axis is zero", k + 1));
             }
-            rotors.push(Rotor {
-                inertia: v.real[r.rotor_inertia[k] as usize],
-                speed: v.real[r.rotor_speed[k] as usize],
-                axis: axis.normalize(),
-            });
+            rotors.push(Rotor { inertia: v.real[r.rotor_inertia[k]], speed: v.real[r.rotor_speed[k]], axis: axis.normalize() });
         }
     }
-    let lag: [f64; 4] = std::array::from_fn(|k| if k == 0 { v.real[r.lag_thrust as usize] } else { v.real[r.lag_torque as usize + k - 1] });
-    let params =
-        PlantParams { limits, rotors, max_step: v.real[r.max_step as usize], substeps: v.integer[r.substeps as usize] as usize, lag };
+    let lag: [f64; 4] = std::array::from_fn(|k| if k == 0 { v.real[r.lag_thrust] } else { v.reals(r.lag_torque, 3)[k - 1] });
+    let params = PlantParams { limits, rotors, max_step: v.real[r.max_step], substeps: v.integer[r.substeps] as usize, lag };
     let mut v0 = SVector::<f64, 13>::zeros();
     v0.fixed_rows_mut::<3>(0).copy_from(&v3(v, r.base0_velocity));
     v0.fixed_rows_mut::<3>(3).copy_from(&v3(v, r.base0_omega));
@@ -101,12 +96,12 @@ impl PlantFmu {
     fn write_applied(&mut self, v: &mut Values) {
         let r = vrs();
         let (a, c) = self.plant().applied(&inputs(v));
-        v.real[r.applied_thrust as usize] = a.thrust;
+        v.real[r.applied_thrust] = a.thrust;
         put3(v, r.applied_torque, &a.torque);
         v.reals_mut(r.applied_tau, 7).copy_from_slice(a.tau.as_slice());
-        v.boolean[r.clamp_thrust as usize] = c.thrust;
-        v.boolean[r.clamp_torque as usize] = c.torque;
-        v.boolean[r.clamp_tau as usize] = c.tau;
+        v.boolean[r.clamp_thrust] = c.thrust;
+        v.boolean[r.clamp_torque] = c.torque;
+        v.boolean[r.clamp_tau] = c.tau;
     }
 
     /// Writes every output of the current state.
@@ -119,10 +114,10 @@ impl PlantFmu {
         put3(v, r.com_velocity, &o.com_velocity);
         put3(v, r.ee_position, &o.ee_position);
         put_m3(v, r.ee_r, &o.ee_r);
-        v.real[r.energy as usize] = o.energy;
+        v.real[r.energy] = o.energy;
         let viol = self.plant().joint_limit_violations();
-        for k in 0..7 {
-            v.boolean[r.joint_limit as usize + k] = viol[k];
+        for (vr, b) in (r.joint_limit..).zip(viol) {
+            v.boolean[vr] = b;
         }
         self.write_applied(v);
     }
@@ -190,7 +185,7 @@ impl FmuModel for PlantFmu {
         self.plant = Some(plant);
         self.built_from = Some(parameter_key(v));
         self.outside = [false; 7];
-        self.limit_status = v.boolean[vrs().joint_limit_warning as usize];
+        self.limit_status = v.boolean[vrs().joint_limit_warning];
         let clamped = self.plant().clamp(&inputs(v)).1;
         self.report(t0, clamped, log);
         self.write_state(v);
@@ -281,7 +276,7 @@ impl FmuModel for PlantFmu {
             }
             self.plant().x = x;
             self.plant().lag = lag;
-            self.limit_status = v.boolean[vrs().joint_limit_warning as usize];
+            self.limit_status = v.boolean[vrs().joint_limit_warning];
         } else if initialized {
             return Err("the FMU state of an initialized instance holds no plant state".into());
         } else {

@@ -81,13 +81,13 @@ fn write_outputs(v: &mut Values, t: f64) {
     let mut sum = [[0.0; 6]; 2]; // [base, ee] x [force, moment]
     let mut active = 0;
     for w in &r.windows {
-        let s = match v.integer[w.target as usize] {
+        let s = match v.integer[w.target] {
             1 => &mut sum[0],
             2 => &mut sum[1],
             _ => continue,
         };
         // start <= t < stop, with t within eps of an edge taken as on it
-        if !(t >= v.real[w.start as usize] - eps && t < v.real[w.stop as usize] - eps) {
+        if !(t >= v.real[w.start] - eps && t < v.real[w.stop] - eps) {
             continue;
         }
         let (f, m) = (v.array::<3>(w.force), v.array::<3>(w.moment));
@@ -101,7 +101,7 @@ fn write_outputs(v: &mut Values, t: f64) {
     v.set_reals(r.base_moment, &sum[0][3..]);
     v.set_reals(r.ee_force, &sum[1][..3]);
     v.set_reals(r.ee_moment, &sum[1][3..]);
-    v.integer[r.active as usize] = active;
+    v.integer[r.active] = active;
 }
 
 impl FmuModel for WrenchSource {
@@ -116,11 +116,11 @@ impl FmuModel for WrenchSource {
     fn exit_initialization(&mut self, v: &mut Values, t0: f64, log: &Logger) -> Result<(), String> {
         let mut enabled = 0;
         for (k, w) in vrs().windows.iter().enumerate().map(|(k, w)| (k + 1, w)) {
-            let target = v.integer[w.target as usize];
+            let target = v.integer[w.target];
             if target == 0 {
                 continue;
             }
-            let (start, stop) = (v.real[w.start as usize], v.real[w.stop as usize]);
+            let (start, stop) = (v.real[w.start], v.real[w.stop]);
             for (what, x) in [("start", start), ("stop", stop)] {
                 if !x.is_finite() {
                     return Err(format!("window{k}.{what} = {x} is not finite"));

@@ -34,10 +34,10 @@ pub struct Lag {
 impl Lag {
     fn outputs(&self, v: &mut Values) {
         let r = vrs();
-        v.real[r.y as usize] = self.y;
-        v.real[r.e as usize] = v.real[r.u as usize] - self.y;
-        v.real[r.ky as usize] = v.real[r.k as usize] * self.y;
-        v.integer[r.steps as usize] = self.steps;
+        v.real[r.y] = self.y;
+        v.real[r.e] = v.real[r.u] - self.y;
+        v.real[r.ky] = v.real[r.k] * self.y;
+        v.integer[r.steps] = self.steps;
     }
 }
 
@@ -52,19 +52,19 @@ impl FmuModel for Lag {
 
     fn exit_initialization(&mut self, v: &mut Values, _t0: f64, log: &Logger) -> Result<(), String> {
         let r = vrs();
-        if !(v.real[r.t as usize] > 0.0) {
-            return Err(format!("parameter 'T' must be > 0, got {}", v.real[r.t as usize]));
+        if !(v.real[r.t] > 0.0) {
+            return Err(format!("parameter 'T' must be > 0, got {}", v.real[r.t]));
         }
-        self.y = v.real[r.y0 as usize];
+        self.y = v.real[r.y0];
         self.steps = 0;
-        log.info(&format!("initialized '{}' with T = {}", v.string[r.label as usize], v.real[r.t as usize]));
+        log.info(&format!("initialized '{}' with T = {}", v.string[r.label], v.real[r.t]));
         self.outputs(v);
         Ok(())
     }
 
     fn update_outputs(&mut self, v: &mut Values, _t: f64, _inputs_time: f64, initialized: bool, _log: &Logger) -> Result<(), String> {
         if !initialized {
-            self.y = v.real[vrs().y0 as usize];
+            self.y = v.real[vrs().y0];
         }
         self.outputs(v);
         Ok(())
@@ -72,10 +72,10 @@ impl FmuModel for Lag {
 
     fn do_step(&mut self, v: &mut Values, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
         let r = vrs();
-        if v.boolean[r.panic_on_step as usize] {
+        if v.boolean[r.panic_on_step] {
             panic!("test hook: testPanicOnStep is set");
         }
-        let (u, tc) = (v.real[r.u as usize], v.real[r.t as usize]);
+        let (u, tc) = (v.real[r.u], v.real[r.t]);
         self.y = u + (self.y - u) * (-h / tc).exp();
         self.steps += 1;
         self.outputs(v);

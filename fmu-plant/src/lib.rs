@@ -8,6 +8,7 @@ pub mod variables;
 use dynamics::AerialManipulatorState;
 use fmi_export::model_description::Description;
 use fmi_export::{Context, FmuModel, Logger, Reader, Values, Writer};
+use fmu_common::persist::Persist;
 use fmu_common::{m3, put3, put_m3, v3};
 use nalgebra::SVector;
 use plant::{Clamped, Inputs, Plant, PlantParams, Rotor};
@@ -225,49 +226,19 @@ impl FmuModel for PlantFmu {
     }
 
     fn save(&self, w: &mut Writer) {
-        match &self.plant {
-            None => w.u8(0),
-            Some(p) => {
-                w.u8(1);
-                w.f64s(p.x.p.as_slice());
-                w.f64s(p.x.r.as_slice());
-                w.f64s(p.x.q.as_slice());
-                w.f64s(p.x.v.as_slice());
-                match p.lag {
-                    None => w.u8(0),
-                    Some(y) => {
-                        w.u8(1);
-                        w.f64s(&y);
-                    }
-                }
-            }
-        }
-        for b in self.outside {
-            w.u8(b as u8);
-        }
-        w.u8(self.clamped.thrust as u8);
-        w.u8(self.clamped.torque as u8);
-        w.u8(self.clamped.tau as u8);
+        let plant = self.plant.as_ref().map(|p| Integrated { x: p.x, lag: p.lag });
+        Saved { plant, outside: self.outside, clamped: self.clamped }.save(w);
     }
 
     fn load(&mut self, v: &Values, r: &mut Reader, initialized: bool) -> Result<(), String> {
-        if r.u8()? == 1 {
-            let mut x = AerialManipulatorState::zero();
-            r.f64s(x.p.as_mut_slice())?;
-            r.f64s(x.r.as_mut_slice())?;
-            r.f64s(x.q.as_mut_slice())?;
-            r.f64s(x.v.as_mut_slice())?;
-            let lag = if r.u8()? == 1 {
-                let mut y = [0.0; 4];
-                r.f64s(&mut y)?;
+        let Saved { plant, outside, clamped } = Saved::load(r)?;
+        if let Some(Integrated { x, lag }) = plant {
+            if let Some(y) = lag {
                 if let Some(k) = y.iter().position(|x| !x.is_finite()) {
                     let name = ["applied.thrust", "applied.torque[1]", "applied.torque[2]", "applied.torque[3]"][k];
                     return Err(format!("the FMU state's actuator lag state {name} = {} is not finite", y[k]));
                 }
-                Some(y)
-            } else {
-                None
-            };
+            }
             // the parameters in the saved values define the plant
             let key = parameter_key(v);
             if self.plant.is_none() || self.built_from.as_ref() != Some(&key) {
@@ -282,12 +253,28 @@ impl FmuModel for PlantFmu {
         } else {
             self.plant = None;
         }
-        for b in self.outside.iter_mut() {
-            *b = r.u8()? != 0;
-        }
-        self.clamped = Clamped { thrust: r.u8()? != 0, torque: r.u8()? != 0, tau: r.u8()? != 0 };
+        self.outside = outside;
+        self.clamped = clamped;
         Ok(())
     }
 }
+
+/// The plant's part of an FMU state, in this order (the layer saves the values).
+struct Saved {
+    /// The integrated state, once the plant is built.
+    plant: Option<Integrated>,
+    outside: [bool; 7],
+    clamped: Clamped,
+}
+
+/// What the plant integrates: its state and the actuator lag's.
+struct Integrated {
+    x: AerialManipulatorState,
+    lag: Option<[f64; 4]>,
+}
+
+fmu_common::persist!(Saved { plant, outside, clamped });
+fmu_common::persist!(Integrated { x, lag });
+fmu_common::persist!(Clamped { thrust, torque, tau });
 
 fmi_export::export_fmu!(PlantFmu);

@@ -271,9 +271,21 @@ impl Run<'_> {
                     self.step(c, k, clock)?;
                 }
             }
-            Master::Gs => {
+            Master::Gs | Master::Jacobi => {
+                // Gauss-Seidel: the others step under the inputs just set, then the
+                // feedthrough components get their inputs; Jacobi: every FMU steps under the
+                // inputs of t, then everything is read
+                let jacobi = master == Master::Jacobi;
                 for &c in &g.nft_in {
                     self.set_in(c)?;
+                }
+                if jacobi {
+                    for &c in &g.ft_in {
+                        self.set_in(c)?;
+                    }
+                    for &c in &g.ft {
+                        self.step(c, k, clock)?;
+                    }
                 }
                 for &c in &g.nft {
                     self.step(c, k, clock)?;
@@ -282,30 +294,15 @@ impl Run<'_> {
                     self.get_out(c)?;
                 }
                 self.read_dep(&g.dep_comps)?;
-                for &c in &g.ft_in {
-                    self.inputs(c);
-                    self.set_in(c)?;
-                }
-            }
-            Master::Jacobi => {
-                for &c in &g.nft_in {
-                    self.set_in(c)?;
-                }
-                for &c in &g.ft_in {
-                    self.set_in(c)?;
-                }
-                for &c in &g.ft {
-                    self.step(c, k, clock)?;
-                }
-                for &c in &g.nft {
-                    self.step(c, k, clock)?;
-                }
-                for &c in &g.nft {
-                    self.get_out(c)?;
-                }
-                self.read_dep(&g.dep_comps)?;
-                for &c in &g.ft {
-                    self.get_out(c)?;
+                if jacobi {
+                    for &c in &g.ft {
+                        self.get_out(c)?;
+                    }
+                } else {
+                    for &c in &g.ft_in {
+                        self.inputs(c);
+                        self.set_in(c)?;
+                    }
                 }
             }
         }

@@ -1,7 +1,8 @@
 //! The FMI 2.0 co-simulation C API, generic over the model. `export_fmu!` generates the
 //! `#[no_mangle] extern "C"` symbols that forward here. Every entry point validates its
 //! pointers, catches panics (a caught panic becomes `fmi2Fatal`), and logs every error with
-//! the function's name.
+//! the function's name. (One file over 500 lines on purpose: the whole C boundary, one short
+//! wrapper per `fmi2*` function of the standard, side by side so that each checks alike.)
 
 use crate::instance::{Instance, Phase, INSTANCE_MAGIC, R};
 use crate::logger::{Logger, ERROR, FATAL, OK};

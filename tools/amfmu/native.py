@@ -126,13 +126,19 @@ def _row_time(t: float) -> float:
     return float(f"{t:.12g}")  # cosim._row_time: a communication point as the time series writes it
 
 
+class ServerFault(HarnessError):
+    """The server, not the run, failed: it died (killed, out of memory) or did not answer in
+    time (and was killed). A fault of the machinery: a sweep's worker retries the run."""
+
+
 class Server:
     """A long-lived `amfmu-master serve` process that runs `run`s one after another: no
     process start, FMU unpacking or library loading per run (the binary caches the FMU
     imports by their bytes). A sweep's worker keeps one (shared_server). `call(args)` runs
     one `run` with the arguments `args` (without the binary) and raises HarnessError with the
-    binary's message when it fails, as a one-off process would; a server that died is
-    started again at the next call. Thread-safe (one run at a time)."""
+    binary's message when it fails, as a one-off process would, ServerFault when the server
+    died or hung (`timeout`); a server that died is started again at the next call. `pid`:
+    its process while one is up. Thread-safe (one run at a time)."""
 
     def __init__(self, path=None):
         self.path = Path(path) if path is not None else binary()
@@ -142,6 +148,13 @@ class Server:
         self.runs = 0
         self.cpu_s = 0.0  # the server's CPU time over every request so far (loading, runs, writing)
         self._out = None
+        self._timed_out = False
+
+    @property
+    def pid(self) -> int | None:
+        """The server process's id (None: none started or it has exited)."""
+        p = self._proc
+        return None if p is None or p.poll() is not None else p.pid
 
     def _start(self):
         self._stderr = tempfile.TemporaryFile()
@@ -155,6 +168,10 @@ class Server:
         self._proc = None
         return f"{CRATE} serve exited (status {rc}) during a run: {tail}"
 
+    def _hung(self, proc):
+        self._timed_out = True
+        proc.kill()
+
     def out_dir(self) -> Path:
         """This server's own output folder (tmpfs when there is one), the same for every run:
         its files are overwritten in place, their pages reused (read them in `call`'s `then`)."""
@@ -162,20 +179,33 @@ class Server:
             self._out = scratch_dir("amfmu-serve-")
         return self._out
 
-    def call(self, args: list[str], then=None):
+    def call(self, args: list[str], then=None, timeout: float | None = None):
         """The binary's message; with `then`, what `then()` returns, called while the server
-        is still this caller's (before another run can overwrite out_dir())."""
+        is still this caller's (before another run can overwrite out_dir()). `timeout` (s):
+        a server that has not answered by then is killed (ServerFault)."""
         with self._lock:
             if self._proc is None or self._proc.poll() is not None:
                 self._start()
+            self._timed_out = False
+            timer = None
+            if timeout is not None:
+                timer = threading.Timer(timeout, self._hung, args=(self._proc,))
+                timer.daemon = True
+                timer.start()
             try:
                 self._proc.stdin.write(json.dumps(["run", *args[1:]] if args[:1] == ["run"] else args) + "\n")
                 self._proc.stdin.flush()
                 line = self._proc.stdout.readline()
             except (BrokenPipeError, OSError):
                 line = ""
+            finally:
+                if timer is not None:
+                    timer.cancel()
             if not line:
-                raise HarnessError(self._died())
+                died = self._died()
+                if self._timed_out:
+                    raise ServerFault(f"{CRATE} serve did not answer within {timeout:g} s: killed")
+                raise ServerFault(died)
             self.runs += 1
             r = json.loads(line)
             self.cpu_s += float(r.get("cpu_s") or 0.0)
@@ -238,25 +268,26 @@ def _call(args: list[str]) -> None:
 
 def run(scenario: Scenario, fmu_dir=interface.FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False,
         lag=None, ssp_path=None, clock="kh", time_fmus=True, server: Server | None = None,
-        columns: str = "all") -> cosim.Result:
+        columns: str = "all", timeout: float | None = None) -> cosim.Result:
     """cosim.run with the native master: one co-simulation of `scenario`, its SSP system
     (`ssp_path`, or one written from the scenario to a temporary folder with the FMUs of
     `fmu_dir`), under `master` (cosim.MASTERS). `lag`, `strict`, `clock` as in cosim.run;
     `time_fmus`: time every fmi2 call (Result.time_in_fmus; off for benchmarks, 0 then);
     `server`: run it in that Server (None: in a process of its own); `columns`: "all" (the
     time series of cosim.COLUMNS) or "summary" (only the columns metrics.summary reads,
-    metrics.summary_columns(), logged; the others are NaN: what a sweep's run needs)."""
+    metrics.summary_columns(), logged; the others are NaN: what a sweep's run needs);
+    `timeout` (s): the server's wall-clock limit for the run (Server.call; with a server only)."""
     if master not in cosim.MASTERS:
         raise HarnessError(f"unknown master '{master}' (one of {', '.join(cosim.MASTERS)})")
     sc = with_lag(scenario, lag)
     if ssp_path is not None:
         return run_ssp(ssp_path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=True,
-                       clock=clock, time_fmus=time_fmus, server=server, columns=columns)
+                       clock=clock, time_fmus=time_fmus, server=server, columns=columns, timeout=timeout)
     d = scratch_dir("amfmu-native-")
     try:
         path = ssp.write_scenario(sc, d / f"{sc.name}.ssp", fmu_dir)
         return run_ssp(path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=False,
-                       clock=clock, time_fmus=time_fmus, server=server, columns=columns)
+                       clock=clock, time_fmus=time_fmus, server=server, columns=columns, timeout=timeout)
     finally:
         shutil.rmtree(d, ignore_errors=True)
 
@@ -278,9 +309,9 @@ def _archive_model_description(z: zipfile.ZipFile, ssp_name: str, role: str, src
 
 def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True,
             clock="kh", time_fmus=True, raw: dict | None = None, server: Server | None = None,
-            columns: str = "all") -> cosim.Result:
+            columns: str = "all", timeout: float | None = None) -> cosim.Result:
     """cosim.run_ssp with the native master. `raw`: a dict to fill with the binary's
-    result.json (e.g. its `cpu_time`, the loop's CPU time); `server`, `columns`: as in run."""
+    result.json (e.g. its `cpu_time`, the loop's CPU time); `server`, `columns`, `timeout`: as in run."""
     if master not in cosim.MASTERS:
         raise HarnessError(f"unknown master '{master}' (one of {', '.join(cosim.MASTERS)})")
     if columns not in ("all", "summary"):
@@ -308,7 +339,7 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
             args.append("--no-fmu-time")
         if server is not None:
             (out / "result.json").unlink(missing_ok=True)
-            r, data = server.call(["run", *args[1:]], then=lambda: _read_out(out, logged))
+            r, data = server.call(["run", *args[1:]], then=lambda: _read_out(out, logged), timeout=timeout)
         else:
             _call(args)
             r, data = _read_out(out, logged)

@@ -91,4 +91,4 @@ def cmd(args) -> int:
     print(o.report())
     for f in o.figures:
         print(f"  {f}")
-    return 130 if o.interrupted else (1 if o.failed else 0)
+    return 130 if o.interrupted else (1 if o.failed or o.scheduler_lost else 0)

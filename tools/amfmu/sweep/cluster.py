@@ -27,9 +27,9 @@ class Outcome:
     runs: int  # in the expansion
     unique: int  # distinct run ids
     skipped: int  # finished before
-    computed: int  # finished now
-    failed: int  # lost to the infrastructure (no part; a re-run retries them)
-    errors: int  # runs whose simulation raised (rows with `error`)
+    computed: int  # finished now (a part written)
+    failed: int  # not computed: lost to the infrastructure after its retries (no part; a re-run retries them)
+    errors: int  # runs the model failed (rows with `error`: a result)
     wall_s: float
     simulated_s: float  # over the runs computed now
     task_wall_s: float  # sum over the runs computed now, inside run_task
@@ -42,13 +42,16 @@ class Outcome:
     out: Path
     figures: list = field(default_factory=list)
     interrupted: bool = False
+    retried: int = 0  # runs an infrastructure failure hit that were run again (the worker's retries, a lost worker's)
+    scheduler_lost: bool = False  # the client lost the scheduler: the runs not finished then were not computed
 
     def report(self) -> str:
         rate = self.simulated_s / self.wall_s if self.wall_s > 0 else float("nan")
         per = (self.wall_s * self.workers - self.task_wall_s) / self.computed if self.computed else float("nan")
         lines = [f"{self.sweep}: {self.runs} runs ({self.unique} distinct), {self.skipped} finished before, "
-                 f"{self.computed} computed now, {self.failed} lost (re-run to retry), {self.errors} with errors"
-                 + (" [interrupted]" if self.interrupted else "")]
+                 f"{self.computed} computed now, {self.retried} retried, {self.failed} not computed (re-run to retry), "
+                 f"{self.errors} with errors" + (" [interrupted]" if self.interrupted else "")
+                 + (" [scheduler lost]" if self.scheduler_lost else "")]
         if self.computed:
             lines.append(f"  wall {self.wall_s:.1f} s on {self.workers} workers: {self.simulated_s:.0f} simulated s, "
                          f"{rate:.1f} simulated s per wall s; engines {self.engines}; per task: "
@@ -149,7 +152,8 @@ def run(sw: Sweep, out: Path | None = None, scheduler=None, workers=DEFAULT_WORK
     todo = [t for t in unique if t.run_id not in done]
     skipped = len(unique) - len(todo)
     t0 = time.perf_counter()
-    computed = failed = errors = 0
+    computed = failed = errors = retried = 0
+    scheduler_lost = False
     sim_s = task_s = loop_s = cpu_s = 0.0
     engines: dict[str, int] = {}
     n_workers = workers
@@ -178,13 +182,25 @@ def run(sw: Sweep, out: Path | None = None, scheduler=None, workers=DEFAULT_WORK
                     pending.pop(fut.key, None)
                     try:
                         r = fut.result()
+                        rescheduled = _rescheduled(client, fut.key)  # asked before the release forgets it
                     except Exception as e:  # noqa: BLE001  (lost to the cluster: no part, retried by a re-run)
+                        if _scheduler_gone(client, e):
+                            scheduler_lost = True
+                            break
                         failed += 1
                         if not quiet:
-                            print(f"  a run was lost: {type(e).__name__}: {e}", file=sys.stderr, flush=True)
+                            print(f"  a run was not computed: {type(e).__name__}: {e}", file=sys.stderr, flush=True)
                         continue
                     finally:
                         fut.release()
+                    if r.get("attempts", 1) > 1 or rescheduled:
+                        retried += 1
+                    if r.get("not_computed"):
+                        failed += 1
+                        if not quiet:
+                            print(f"  run {r['run_id']} not computed after {r['attempts']} attempts: {r['not_computed']}",
+                                  file=sys.stderr, flush=True)
+                        continue
                     write_part(parts, r)
                     computed += 1
                     engines[r["engine"]] = engines.get(r["engine"], 0) + 1
@@ -206,22 +222,28 @@ def run(sw: Sweep, out: Path | None = None, scheduler=None, workers=DEFAULT_WORK
             finally:
                 if bar is not None:
                     bar.close()
-                if pending:  # what is left of an interrupted call
+                if pending and not scheduler_lost:  # what is left of an interrupted call
                     client.cancel(list(pending.values()))
     except KeyboardInterrupt:
         interrupted = True
         if not quiet:
             print(f"\n{sw.name}: interrupted; {computed} runs finished now are kept (re-run to continue)", flush=True)
     finally:
+        if scheduler_lost and not quiet:
+            print(f"{sw.name}: lost the connection to the scheduler {scheduler or ''}; {computed} runs finished now are "
+                  f"kept, {len(todo) - computed} not computed (re-run to continue)", file=sys.stderr, flush=True)
         if own and client is not None:
-            client.close()
+            client.close(timeout=10 if scheduler_lost else None)
         if cluster is not None:
             cluster.close()
+    if scheduler_lost:
+        failed = len(todo) - computed
     wall = time.perf_counter() - t0
     path, nrows = merge(sw, runs, ts, resolved, out)
     meta = {"sweep": sw.name, "description": sw.description, "file": str(sw.path) if sw.path else None,
             "runs": len(runs), "rows": nrows, "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "last": {"computed": computed, "skipped": skipped, "failed": failed, "errors": errors, "wall_s": wall,
+            "last": {"computed": computed, "skipped": skipped, "failed": failed, "retried": retried, "errors": errors,
+                     "scheduler_lost": scheduler_lost, "wall_s": wall,
                      "simulated_s": sim_s, "workers": n_workers, "engines": engines}}
     (out / "sweep.json").write_text(json.dumps(meta, indent=2))
     figures = []
@@ -230,7 +252,28 @@ def run(sw: Sweep, out: Path | None = None, scheduler=None, workers=DEFAULT_WORK
 
         figures = draw(sw, read_results(path), out)
     return Outcome(sw.name, len(runs), len(unique), skipped, computed, failed, errors, wall, sim_s, task_s, loop_s, cpu_s,
-                   n_workers, engines, path if nrows else None, nrows, out, figures, interrupted)
+                   n_workers, engines, path if nrows else None, nrows, out, figures, interrupted, retried, scheduler_lost)
+
+
+def _suspicious(key, dask_scheduler=None):
+    ts = dask_scheduler.tasks.get(key)
+    return 0 if ts is None else ts.suspicious
+
+
+def _rescheduled(client, key) -> bool:
+    """Whether the scheduler ran the task again after a worker died running it (False when
+    the scheduler cannot say: the next result tells whether it is gone)."""
+    try:
+        return bool(client.run_on_scheduler(_suspicious, key))
+    except Exception:  # noqa: BLE001
+        return False
+
+
+def _scheduler_gone(client, e: BaseException) -> bool:
+    """Whether a future's failure is the client's lost connection to the scheduler."""
+    from concurrent.futures import CancelledError
+
+    return isinstance(e, CancelledError | OSError) and client.status != "running" or "scheduler-connection-lost" in str(e)
 
 
 

@@ -24,3 +24,40 @@ def build_fmu(identifier: str) -> Path:
 @pytest.fixture(scope="session")
 def lag_fmu() -> Path:
     return build_fmu("FirstOrderLag")
+
+
+def dask_processes(tmp_path, nworkers: int, tag: str = "") -> tuple[list, str]:
+    """`dask scheduler` (a free port) and `dask worker --nworkers N --nthreads 1` as processes
+    of their own on localhost: (the processes, the scheduler's address); stop_processes ends them."""
+    import json
+    import sys
+    import time
+
+    bindir = os.path.dirname(sys.executable)
+    sched_file = tmp_path / f"scheduler{tag}.json"
+    procs = [subprocess.Popen([f"{bindir}/dask", "scheduler", "--scheduler-file", str(sched_file), "--port", "0",
+                               "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(300):
+            if sched_file.exists() and sched_file.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+    except BaseException:
+        stop_processes(procs)
+        raise
+    procs.append(subprocess.Popen([f"{bindir}/dask", "worker", address, "--nworkers", str(nworkers), "--nthreads", "1",
+                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    return procs, address
+
+
+def stop_processes(procs):
+    """Terminates `procs` (last first), killing those that do not end within 30 s."""
+    for proc in reversed(procs):
+        proc.terminate()
+    for proc in procs:
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()

@@ -13,7 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from amfmu import cosim, interface, make_urdf, scenario, sweep
-from conftest import ROOT, build_fmu
+from conftest import ROOT, build_fmu, dask_processes, stop_processes
 
 URDF = ROOT / "resources" / "aerial_manipulator.urdf"
 
@@ -385,25 +385,14 @@ def test_the_two_process_demo_of_the_readme(fmu_dir, tmp_path):
     """`dask scheduler` + `dask worker` as separate processes, and `amfmu sweep FILE
     --scheduler ADDRESS` (the README's demo): every run computed there, natively when the
     native master is here, in the workers' processes."""
-    import json
     import subprocess
     import sys
-    import time
 
     bindir = os.path.dirname(sys.executable)
-    sched_file = tmp_path / "scheduler.json"
     toml = tmp_path / "demo.toml"
     toml.write_text('name = "demo"\nbase = "nominal"\n[set]\nt_end = 0.3\n[grid]\n"controller.kR" = [240.0, 250.0, 260.0]\n')
-    procs = [subprocess.Popen([f"{bindir}/dask", "scheduler", "--scheduler-file", str(sched_file), "--port", "0",
-                               "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    procs, address = dask_processes(tmp_path, 2)
     try:
-        for _ in range(300):
-            if sched_file.exists() and sched_file.stat().st_size:
-                break
-            time.sleep(0.1)
-        address = json.loads(sched_file.read_text())["address"]
-        procs.append(subprocess.Popen([f"{bindir}/dask", "worker", address, "--nworkers", "2", "--nthreads", "1",
-                                       "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         out = tmp_path / "demo-out"
         p = subprocess.run([f"{bindir}/amfmu", "sweep", str(toml), "--scheduler", address, "--out", str(out),
                             "--no-plots"], capture_output=True, text=True, timeout=300)
@@ -414,10 +403,4 @@ def test_the_two_process_demo_of_the_readme(fmu_dir, tmp_path):
         assert {r["engine"] for r in rows} == {sweep.engine_available("auto")}
         assert all(int(r["worker"].rsplit(":", 1)[1]) != os.getpid() for r in rows)  # computed in the workers
     finally:
-        for proc in reversed(procs):
-            proc.terminate()
-        for proc in procs:
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        stop_processes(procs)

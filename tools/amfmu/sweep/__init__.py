@@ -64,7 +64,10 @@ finished), merged into `results.parquet` (pyarrow) at the end: one row per run w
 (flattened: `inputs.thrust.min`, `limits.torque[1]`; lists of records as JSON text), and how it
 ran (`engine`, `worker`, `task_wall_s`, `fmu_digest`, `error`). `run_id` is a hash of everything
 that determines the run (the resolved scenario, the perturbed robot, master, horizon): a re-run
-computes only the runs whose id has no part yet. Figures and `summary.md` (plots.py).
+computes only the runs whose id has no part yet. Figures and `summary.md` (plots.py). A run's
+failure is the model's (a row with its `error`: a result) or the machinery's (the native
+server killed or hung, an I/O error, a lost worker: worker.infrastructure; retried, then not
+computed: no part, so a re-run retries it); the summary line counts both.
 
 The client reads the FMUs once (fmu_snapshot) and sends them to every worker, so one sweep runs
 one build even while target/fmu is rebuilt, on workers with or without a shared file system

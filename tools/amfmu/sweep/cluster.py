@@ -195,6 +195,9 @@ def run(sw: Sweep, out: Path | None = None, scheduler=None, workers=DEFAULT_WORK
                         fut.release()
                     if r.get("attempts", 1) > 1 or rescheduled:
                         retried += 1
+                        if not quiet and r.get("attempts", 1) > 1:
+                            print(f"  run {r['run_id']}: {len(r['faults'])} infrastructure failures, run again: "
+                                  f"{r['faults'][0]}", file=sys.stderr, flush=True)
                     if r.get("not_computed"):
                         failed += 1
                         if not quiet:
@@ -229,6 +232,10 @@ def run(sw: Sweep, out: Path | None = None, scheduler=None, workers=DEFAULT_WORK
         if not quiet:
             print(f"\n{sw.name}: interrupted; {computed} runs finished now are kept (re-run to continue)", flush=True)
     finally:
+        if scheduler_lost:
+            import logging
+
+            logging.getLogger("distributed.client").setLevel(logging.CRITICAL)  # its reconnection's tracebacks
         if scheduler_lost and not quiet:
             print(f"{sw.name}: lost the connection to the scheduler {scheduler or ''}; {computed} runs finished now are "
                   f"kept, {len(todo) - computed} not computed (re-run to continue)", file=sys.stderr, flush=True)

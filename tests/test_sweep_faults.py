@@ -3,7 +3,8 @@ native server killed at a random point of a run, a server that hangs (SIGSTOP: k
 run's wall-clock limit), a full scratch disk (a real 1 MB tmpfs), a worker process killed, the
 scheduler killed. Each time every row of the sweep ends up present and bit-identical to an
 undisturbed sweep's (the machine's columns aside), the summary's counts say what was retried
-and what was not computed, and what was not computed is computed by a re-run."""
+and what was not computed, and what was not computed is computed by a re-run. The model's
+failures (a value an FMU refuses) stay rows, run once."""
 import json
 import os
 import random
@@ -166,6 +167,28 @@ def test_a_full_scratch_disk_is_not_a_result(fmu_dir, client, undisturbed, tmp_p
     o = sweep.run(sweep.parse(SPEC), out, fmu_dir=fmu_dir, client=client, quiet=True, plots=False)
     assert (o.skipped, o.computed, o.failed) == (0, N, 0)
     assert rows(out) == undisturbed
+
+
+def test_a_full_scratch_disk_is_not_a_result_for_fmpy_either(fmu_dir, client, tmp_path, small_tmpfs, monkeypatch):
+    monkeypatch.setenv("AMFMU_SCRATCH", str(small_tmpfs))
+    o = sweep.run(sweep.parse(SPEC), tmp_path / "full-fmpy", fmu_dir=fmu_dir, client=client, quiet=True, plots=False,
+                  engine="fmpy")
+    assert (o.computed, o.retried, o.failed, o.errors, o.rows) == (0, N, N, 0, 0)
+
+
+def test_the_models_failures_are_rows_and_not_retried(fmu_dir, client, tmp_path):
+    """A value an FMU refuses, a perturbed robot make_urdf refuses: rows with their error,
+    one attempt each, not run again by a re-run."""
+    spec = {"name": "model", "base": "nominal", "set": {"t_end": 0.2},
+            "variants": {"ok": {}, "substeps 0": {"plant.integrator.substeps": 0},
+                         "negative mass": {"urdf.heli_mass_scale": -1.0}}}
+    out = tmp_path / "model"
+    o = sweep.run(sweep.parse(spec), out, fmu_dir=fmu_dir, client=client, quiet=True, plots=False)
+    assert (o.computed, o.retried, o.failed, o.errors, o.rows) == (3, 0, 0, 2, 3)
+    errors = {r["variant"]: r["error"] for r in pq.read_table(out / "results.parquet").to_pylist()}
+    assert errors["ok"] is None and "outside its [min, max]" in errors["substeps 0"]
+    assert errors["negative mass"].startswith("ValueError: heli_mass_scale must be > 0")
+    assert sweep.run(sweep.parse(spec), out, fmu_dir=fmu_dir, quiet=True, plots=False).computed == 0
 
 
 def test_the_binarys_io_errors_are_infrastructure(fmu_dir, tmp_path, small_tmpfs):

@@ -1,7 +1,7 @@
 """Sweeps lose nothing to a fault of the machinery (amfmu.sweep.worker.infrastructure): the
 native server killed at a random point of a run, a server that hangs (SIGSTOP: killed at the
-run's wall-clock limit), a full scratch disk (a real 1 MB tmpfs), a worker process killed, the
-scheduler killed. Each time every row of the sweep ends up present and bit-identical to an
+run's wall-clock limit), a full scratch disk (a real 1 MB tmpfs; with FMPy too), a worker
+process killed, the scheduler killed. Each time every row of the sweep ends up present and bit-identical to an
 undisturbed sweep's (the machine's columns aside), the summary's counts say what was retried
 and what was not computed, and what was not computed is computed by a re-run. The model's
 failures (a value an FMU refuses) stay rows, run once."""

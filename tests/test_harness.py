@@ -119,12 +119,12 @@ def test_cli_lists_the_scenarios(capsys):
         assert n in out
 
 
-@pytest.mark.parametrize("plant_lag_factor,where", [(1.0, "plant"), (1.3, "plant"), (0.7, "plant"), (1.0, "harness")])
-def test_robustified_controller_meets_its_target_also_with_a_mismatched_lag(fmu_dir, tmp_path, plant_lag_factor, where):
+@pytest.mark.parametrize("plant_lag_factor", [1.0, 1.3, 0.7])
+def test_robustified_controller_meets_its_target_also_with_a_mismatched_lag(fmu_dir, tmp_path, plant_lag_factor):
     sc = scenario.load("disturbed-robust")
     sc.lag.time_constant *= plant_lag_factor  # the controller keeps its model of the lag
-    s = results.run_one(sc, tmp_path, fmu_dir, make_plots=False, lag=where)
-    assert s["actuator_lag"] == where
+    s = results.run_one(sc, tmp_path, fmu_dir, make_plots=False)
+    assert s["actuator_lag"] == "plant"
     assert not s["diverged"], s["divergence"]
     assert s["ee_position_error_rms_m"] <= 5e-3
     assert all(c["passed"] for c in s["checks"]), s["checks"]
@@ -218,23 +218,16 @@ def test_the_masters_table(fmu_dir, tmp_path, capsys):
     assert capsys.readouterr().out.strip() == comparison.masters_table(rows)
 
 
-def test_the_masters_table_marks_divergence_and_the_harness_lag(fmu_dir, tmp_path):
+def test_the_masters_table_marks_divergence(fmu_dir, tmp_path):
     assert cli.main(["--fmu-dir", str(fmu_dir), "masters", "disturbed", "--no-engines", "--out", str(tmp_path),
                      "--ssp-dir", str(tmp_path / "ssp")]) == 0  # disturbed is report-only
     rows = json.loads((tmp_path / "masters.json").read_text())
-    assert [r["master"] for r in rows] == ["feedthrough", "gs", "gs, sampling.predict = false", "jacobi",
-                                           "feedthrough, lag in the harness", "gs, lag in the harness",
-                                           "jacobi, lag in the harness"]
-    assert [r["actuator_lag"] for r in rows] == ["plant"] * 4 + ["harness"] * 3
+    assert [r["master"] for r in rows] == ["feedthrough", "gs", "gs, sampling.predict = false", "jacobi"]
+    assert [r["actuator_lag"] for r in rows] == ["plant"] * 4
     # against the plant's exact lag the paper's law diverges under every master (feedthrough
-    # at 6.0 s, gs 1.38 s, jacobi 1.17 s); the harness's step-mean lag, a slightly different
-    # plant, is diverged or not as it comes: the table says which
-    assert all(r["diverged"] and 0.5 < r["divergence_time_s"] < 20.0 for r in rows[:4]), rows
-    assert all(r["diverged"] == (r["divergence_time_s"] is not None) for r in rows), rows
-    table = comparison.masters_table(rows)
-    assert "| disturbed | jacobi | — | — | — | — | at " in table
-    for r in rows[4:]:
-        assert (f"| disturbed | {r['master']} | — | — | — | — | at " in table) == r["diverged"], (r, table)
+    # at 6.0 s, gs 1.38 s, jacobi 1.17 s)
+    assert all(r["diverged"] and 0.5 < r["divergence_time_s"] < 20.0 for r in rows), rows
+    assert "| disturbed | jacobi | — | — | — | — | at " in comparison.masters_table(rows)
 
 
 # -- windows, interface, FMPy ---------------------------------------------------------------
@@ -304,52 +297,36 @@ def test_the_connection_comes_from_the_model_descriptions(fmu_dir):
             assert src in ("t", "x_ed", "ee_err"), c
 
 
-def _lag(u, time_constant, dt):
-    """The harness's FirstOrderLag over a command series, offline: the plant's input of each row."""
-    lag = cosim.FirstOrderLag(time_constant, dt)
-    return np.array([lag(np.array([x]))[0] for x in u])
-
-
 @pytest.mark.parametrize("master", cosim.MASTERS)
-def test_the_lag_acts_in_the_plant_or_in_the_harness(fmu_dir, master):
+def test_the_lag_acts_in_the_plant(fmu_dir, master):
     sc = scenario.load("disturbed-robust")
     T, h = sc.lag.time_constant, sc.dt
     a = math.exp(-h / T)
-    runs = {where: cosim.run(sc, fmu_dir=fmu_dir, master=master, lag=where, t_end=1.0) for where in scenario.LAG_WHERE}
-    for where, res in runs.items():
-        assert not res.diverged and res.lag_where == where, res.reason
-        for ch in sc.lag.channels:  # thrust, torque[1..3]: the columns thrust_cmd, torque_cmd[k], ...
-            base, sep, rest = ch.partition("[")
-            u, applied = res.col(f"{base}_cmd{sep}{rest}"), res.col(f"{base}_applied{sep}{rest}")
-            if where == "harness":
-                # the old harness's scheme: the plant gets the mean of the lag over each step
-                assert np.array_equal(applied, _lag(u, T, h)), ch
-            else:
-                # the plant's own lag, exact under the held input, started at the first command:
-                # y(t_k) in row k as the feedthrough master reads it (after setting the inputs),
-                # y(t_k + h) as the conforming masters do (after the step)
-                y = np.empty(len(u) + 1)
-                y[0] = u[0]
-                for k in range(len(u)):
-                    y[k + 1] = u[k] + (y[k] - u[k]) * a
-                expected = y[:-1] if master == "feedthrough" else y[1:]
-                assert np.allclose(applied, expected, rtol=1e-12, atol=1e-9), (ch, np.max(np.abs(applied - expected)))
-            assert np.max(np.abs(applied - u)) > 1e-3, ch  # it lags
-    # the same physics either way: the in-plant lag is exact, the harness's a step mean
-    ee = {w: np.linalg.norm(r.data[:, [cosim.COL[f"ee_err[{k}]"] for k in (1, 2, 3)]], axis=1) for w, r in runs.items()}
-    assert np.max(np.abs(ee["plant"] - ee["harness"])) < 1e-5
+    res = cosim.run(sc, fmu_dir=fmu_dir, master=master, t_end=1.0)
+    assert not res.diverged and res.lag_where == "plant", res.reason
+    for ch in sc.lag.channels:  # thrust, torque[1..3]: the columns thrust_cmd, torque_cmd[k], ...
+        base, sep, rest = ch.partition("[")
+        u, applied = res.col(f"{base}_cmd{sep}{rest}"), res.col(f"{base}_applied{sep}{rest}")
+        # the plant's own lag, exact under the held input, started at the first command:
+        # y(t_k) in row k as the feedthrough master reads it (after setting the inputs),
+        # y(t_k + h) as the conforming masters do (after the step)
+        y = np.empty(len(u) + 1)
+        y[0] = u[0]
+        for k in range(len(u)):
+            y[k + 1] = u[k] + (y[k] - u[k]) * a
+        expected = y[:-1] if master == "feedthrough" else y[1:]
+        assert np.allclose(applied, expected, rtol=1e-12, atol=1e-9), (ch, np.max(np.abs(applied - expected)))
+        assert np.max(np.abs(applied - u)) > 1e-3, ch  # it lags
 
 
-def test_the_lag_override_needs_a_lag(fmu_dir, tmp_path, capsys):
-    with pytest.raises(HarnessError, match="'nominal' has no \\[lag\\]"):
-        cosim.run(scenario.load("nominal"), fmu_dir=fmu_dir, lag="harness", t_end=0.01)
-    assert cli.main(["--fmu-dir", str(fmu_dir), "run", "nominal", "--lag", "harness", "--t-end", "0.01", "--no-plots",
-                     "--out", str(tmp_path), "--ssp-dir", str(tmp_path / "ssp")]) in (0, 1)
-    assert "nominal has no [lag]: --lag harness does not apply" in capsys.readouterr().out
-    # a harness lag on an SSP that lags in the plant already would act twice
-    path = ssp.write_scenario(scenario.load("disturbed"), tmp_path / "d.ssp", fmu_dir)
-    with pytest.raises(HarnessError, match="the plant lags already"):
-        cosim.run(scenario.load("disturbed"), lag="harness", ssp_path=path, t_end=0.01)
+def test_the_retired_harness_lag_is_a_clear_error(tmp_path):
+    toml = (scenario.SCENARIO_DIR / "disturbed.toml").read_text().replace("[lag]\n", '[lag]\nwhere = "harness"\n')
+    (tmp_path / "old.toml").write_text(toml)
+    with pytest.raises(HarnessError, match="the harness's step-mean lag was retired"):
+        scenario.load(tmp_path / "old.toml")
+    # `where = "plant"` (what the scenarios said before) is still read
+    (tmp_path / "plant.toml").write_text(toml.replace('where = "harness"', 'where = "plant"'))
+    assert scenario.load(tmp_path / "plant.toml").lag.time_constant == scenario.load("disturbed").lag.time_constant
 
 
 def _edit_ssd(src, dst, edit):

@@ -52,12 +52,11 @@ def test_native_gives_the_harness_trajectory(systems, name, master):
         assert not a.diverged and a.col("t")[-1] == pytest.approx(T_END)
 
 
-@pytest.mark.parametrize("kw", [{"lag": "harness", "master": "jacobi"}, {"strict": True, "master": "gs"},
-                                {"clock": "ns", "master": "jacobi"}],
-                         ids=["harness-lag", "strict", "clock-ns"])
-def test_native_lag_strict_and_clock_as_the_harness(systems, kw):
+@pytest.mark.parametrize("kw", [{"strict": True, "master": "gs"}, {"clock": "ns", "master": "jacobi"}],
+                         ids=["strict", "clock-ns"])
+def test_native_strict_and_clock_as_the_harness(systems, kw):
     sc = scenario.load("disturbed")
-    path = None if kw.get("lag") else systems["disturbed"]  # the harness's lag needs an SSP without the plant's
+    path = systems["disturbed"]
     a = native.run(sc, t_end=2.0, ssp_path=path, **kw)
     b = cosim.run(sc, t_end=2.0, ssp_path=path, **kw)
     assert_same(a, b)

@@ -5,7 +5,7 @@ list, bench; comparison: masters; replay: view; sweep; hashes; native_cli: nativ
 import argparse
 import sys
 
-from . import comparison, cosim, hashes, native_cli, replay, results, scenario, sweep
+from . import comparison, cosim, hashes, native_cli, replay, results, sweep
 from .fmu import HarnessError
 from .interface import ROOT, SSP_DIR
 
@@ -26,10 +26,6 @@ def main(argv=None):
     r.add_argument("--controller", action="append", metavar="NAME=VALUE",
                    help="set a controller parameter (repeatable), e.g. sampling.predict=false")
     r.add_argument("--plant", action="append", metavar="NAME=VALUE", help="set a plant parameter (repeatable)")
-    r.add_argument("--lag", choices=scenario.LAG_WHERE, default=None,
-                   help="who applies a scenario's [lag]: the plant's lag.* parameters (in the SSP, what every engine runs) or "
-                        "the harness's FirstOrderLag between controller and plant (not in the SSP: engines cannot reproduce "
-                        "it); default: the scenario's [lag] where")
     r.add_argument("--strict", action="store_true", help="stop on any status other than fmi2OK (as PyFMI's master does)")
     w = sub.add_parser("ssp", help="write each scenario's SSP 1.0 file (default: all) and validate it")
     w.add_argument("scenarios", nargs="*", help="scenario names or .toml paths, or 'all'")

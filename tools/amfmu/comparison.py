@@ -1,5 +1,5 @@
 """`amfmu masters`: every scenario's SSP through every master of the harness (and, for a scenario
-with a [lag], with the harness's lag instead), and in libcosim, ecos and FMPy's simulate_ssp:
+and in libcosim, ecos and FMPy's simulate_ssp:
 the harness's end-effector metrics over the scenario's windows, as results/masters.json and a
 markdown table (masters_table)."""
 import json
@@ -62,8 +62,8 @@ def masters_table(rows) -> str:
 
 
 def cmd_masters(args):
-    """Every scenario's SSP through every master of the harness (and, for a scenario with a
-    [lag], with the harness's lag instead), and in libcosim, ecos and FMPy's simulate_ssp: the
+    """Every scenario's SSP through every master of the harness, and in libcosim, ecos and
+    FMPy's simulate_ssp: the
     harness's end-effector metrics over the scenario's windows, a markdown table."""
     from . import engines
 
@@ -81,18 +81,11 @@ def cmd_masters(args):
     rows = []
     try:
         for sc in scs:
-            runs = [(m, p, None) for m, p in MASTER_RUNS]
-            if sc.lag is not None:
-                other = "harness" if sc.lag.where == "plant" else "plant"
-                runs += [(m, {}, other) for m in cosim.MASTERS]
-            for master, params, lag in runs:
+            for master, params in MASTER_RUNS:
                 s2 = scenario.load(sc.path)
                 s2.controller.update(params)
-                res = cosim.run(s2, fmu_dir=args.fmu_dir, master=master, lag=lag,
-                                ssp_path=None if (params or lag) else paths[sc.name])
+                res = cosim.run(s2, fmu_dir=args.fmu_dir, master=master, ssp_path=None if params else paths[sc.name])
                 label = master + "".join(f", {k} = {str(v).lower()}" for k, v in params.items())
-                if lag is not None:
-                    label += f", lag in the {lag}"
                 rows.append(_harness_row(s2, res, label))
                 print(f"  {sc.name} / {label}: {_state(rows[-1])}", flush=True)
             for (sc_j, engine), fut in zip(jobs, futures, strict=True):
@@ -103,8 +96,7 @@ def cmd_masters(args):
                 if isinstance(r, engines.EngineUnavailable):
                     rows.append(_row(sc.name, label, engine, None, {}, f"unavailable: {r}"))
                 else:
-                    # the SSP as written: the plant's lag, or none when the scenario's lag is the harness's
-                    lag = "plant" if sc.lag is not None and sc.lag.where == "plant" else None
+                    lag = "plant" if sc.lag is not None else None  # the SSP as written: the plant's lag
                     rows.append(_row(sc.name, label, engine, lag, r.metrics(sc.metrics), r.error or None))
                 print(f"  {sc.name} / {label}: {_state(rows[-1])}", flush=True)
     finally:

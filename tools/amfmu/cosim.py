@@ -7,9 +7,8 @@ time, step). The master is generic over components and connections; what it need
 about a component it reads from the modelDescription: a component is *feedthrough* when one of
 its connected outputs depends on one of its connected inputs (ModelStructure; the controller),
 else its connected outputs are its state at the communication point (the plant, the wrench
-source). The harness adds only what the scenario says the SSP does not hold: the actuator lag
-when `[lag] where = "harness"` (FirstOrderLag on the plant's lagged inputs), and the
-reference x_ed (reference.py) against which the end-effector error is taken.
+source). The harness adds only the reference x_ed (reference.py) against which the
+end-effector error is taken.
 
 The time series logs what SOURCES says for each of its COLUMNS: outputs of a component as the
 master transfers them at t (its outputs that depend on its inputs, such as the plant's
@@ -27,7 +26,7 @@ from pathlib import Path
 from . import interface, ssp
 from .fmu import Fmu, HarnessError
 from .master import _Component, run_components
-from .scenario import Scenario, with_lag
+from .scenario import Scenario
 from .timeseries import (  # noqa: F401  (cosim's names since before the split)
     CLOCKS,
     COL,
@@ -37,7 +36,6 @@ from .timeseries import (  # noqa: F401  (cosim's names since before the split)
     INPUT,
     MATRIX_COLUMNS,
     SOURCES,
-    FirstOrderLag,
     Result,
     _row_time,
     communication_points,
@@ -60,17 +58,16 @@ MASTER_HELP = {
 }
 
 
-def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False, lag=None,
+def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False,
         ssp_path=None, clock="kh") -> Result:
     """One co-simulation of `scenario`: its SSP system (`ssp_path`, or one written from the
     scenario to a temporary folder with the FMUs of `fmu_dir`), run by the master `master`
-    (MASTERS); the initial exchange is done in initialization mode, as masters do. `lag`:
-    who applies the scenario's [lag] ("plant", "harness"; None: as the scenario says).
+    (MASTERS); the initial exchange is done in initialization mode, as masters do.
     `strict`: any non-OK status stops the run (PyFMI's behaviour). `clock`: how the master
     keeps time (CLOCKS; the harness's own is "kh", the others reproduce an engine's)."""
     if master not in MASTERS:
         raise HarnessError(f"unknown master '{master}' (one of {', '.join(MASTERS)})")
-    sc = with_lag(scenario, lag)
+    sc = scenario
     if ssp_path is not None:
         return run_ssp(ssp_path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=True, clock=clock)
     d = Path(tempfile.mkdtemp(prefix="amfmu-run-"))
@@ -83,29 +80,23 @@ def run(scenario: Scenario, fmu_dir=FMU_DIR, progress=None, t_end=None, master="
 
 def read_run_system(path: Path, scenario: Scenario):
     """The SSD of the SSP archive `path`, checked for a run of `scenario` (a plant and a
-    controller; no harness lag on a plant that lags already), and the harness's lag (None
-    unless the scenario has `[lag] where = "harness"`)."""
+    controller)."""
     system = ssp.read_system(path)
     for role in ("plant", "controller"):
         if role not in system.components:
             raise HarnessError(f"{path.name}: no component '{role}' (components: {', '.join(system.components)})")
-    harness_lag = scenario.lag if scenario.lag is not None and scenario.lag.where == "harness" else None
-    if harness_lag is not None:
-        lagged = {k: v for k, v in system.parameters.get("plant", {}).items() if k.startswith(ssp.LAG_PREFIX) and v}
-        if lagged:
-            raise HarnessError(f"{path.name}: the plant lags already ({lagged}): a harness lag would act twice")
-    return system, harness_lag
+    return system
 
 
 def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthrough", strict=False, keep=True,
             clock="kh") -> Result:
     """Runs the SSP archive `path` (the system of `scenario`, which gives the metric windows,
-    checks and, with `[lag] where = "harness"`, the harness's lag). `keep`: the archive stays
+    checks). `keep`: the archive stays
     (Result.ssp names it)."""
     if master not in MASTERS:
         raise HarnessError(f"unknown master '{master}' (one of {', '.join(MASTERS)})")
     path = Path(path)
-    system, harness_lag = read_run_system(path, scenario)
+    system = read_run_system(path, scenario)
     unpacked = Path(tempfile.mkdtemp(prefix="amfmu-ssp-"))
     comps: dict[str, _Component] = {}
     try:
@@ -118,7 +109,7 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
                     raise HarnessError(f"{path.name}: component '{c}': no {src} in the archive") from None
         for c, p in fmu_paths.items():
             comps[c] = _Component(c, Fmu(p, c, system.parameters.get(c), initialize=False, strict=strict))
-        return run_components(system, comps, scenario, str(path) if keep else None, progress, t_end, master, harness_lag, clock)
+        return run_components(system, comps, scenario, str(path) if keep else None, progress, t_end, master, clock)
     finally:
         for comp in comps.values():
             comp.fmu.close()

@@ -29,13 +29,11 @@ class _Component:
         self.out = self.dep = self.inp = None
         self.sources = []  # (source _Component, input indices, its output indices)
         self.linear = None  # (factor, offset) per input, when a connection into it transforms
-        self.lag = None  # (timeseries.FirstOrderLag, input indices): the harness's lag
         self.in_buf = np.zeros(0)
         self.deps: dict[str, set | None] = {}  # output -> the inputs it depends on (None: all)
 
     def inputs(self) -> np.ndarray:
-        """Its input values from the sources' latest outputs (in_buf); the harness's lag, if
-        any, advances one step."""
+        """Its input values from the sources' latest outputs (in_buf)."""
         v = self.in_buf
         for src, di, si in self.sources:
             v[di] = src.out.values[si]
@@ -43,9 +41,6 @@ class _Component:
             f, o = self.linear
             v *= f
             v += o
-        if self.lag is not None:
-            lag, idx = self.lag
-            v[idx] = lag(v[idx])
         return v
 
 
@@ -147,10 +142,9 @@ class _Layout:
     dep_gather: np.ndarray
 
 
-def _layout(system, comps, into, logged_in, harness_lag, dt) -> _Layout:
-    """The components' blocks, sources, transformations and the harness's lag; the groups;
+def _layout(system, comps, into, logged_in) -> _Layout:
+    """The components' blocks, sources and transformations; the groups;
     the row layout (master.rs's `layout`)."""
-    plant = comps["plant"]
     for c in comps.values():
         c.out = c.fmu.reals(c.out_names)
         c.dep = c.fmu.reals(c.dep_names) if c.dep_names else None
@@ -164,14 +158,6 @@ def _layout(system, comps, into, logged_in, harness_lag, dt) -> _Layout:
         c.sources = [(comps[s], np.array(di), np.array(si)) for s, (di, si) in by_src.items()]
         if any(cn.factor != 1.0 or cn.offset != 0.0 for cn in into[c.name]):
             c.linear = (np.array([cn.factor for cn in into[c.name]]), np.array([cn.offset for cn in into[c.name]]))
-    if harness_lag is not None:
-        idx = []
-        for ch in harness_lag.channels:
-            if ch not in plant.in_names or into["plant"][plant.in_names.index(ch)].start != "controller":
-                fed = [cn.end_connector for cn in into["plant"] if cn.start == "controller"]
-                raise HarnessError(f"lag channel '{ch}' is not a command (one of {', '.join(fed)})")
-            idx.append(plant.in_names.index(ch))
-        plant.lag = (timeseries.FirstOrderLag(harness_lag.time_constant, dt), np.array(idx))
     ft = _topological(list(comps.values()))
     nft = [c for c in comps.values() if not c.feedthrough]
     nft_in = [c for c in nft if c.inp is not None]
@@ -456,14 +442,14 @@ def _loop(r: _Run, proto: _Protocol, x_ed, data, n, s_ee, c_law_time, progress):
     return diverged, reason, law_time_offset, k_done
 
 
-def run_components(system, comps, scenario, ssp_name, progress, t_end, master, harness_lag, clock="kh") -> Result:
+def run_components(system, comps, scenario, ssp_name, progress, t_end, master, clock="kh") -> Result:
     """One run of the SSD `system` whose components (_Component) are instantiated in `comps`
     (in initialization mode): the layout, the initial exchange, the loop under `master`, the Result."""
     dt, t0 = system.step, system.start_time
     t_end = system.stop_time if t_end is None else t_end
     plant, ctl = comps["plant"], comps["controller"]
     into = _validate(system, comps)
-    lay = _layout(system, comps, into, _logged(comps), harness_lag, dt)
+    lay = _layout(system, comps, into, _logged(comps))
     n = int(round((t_end - t0) / dt))
     # one point and step more than the rows: the last row of a gs master steps the controller
     times, steps = timeseries.communication_points(clock, t0, dt, n + 1)
@@ -496,4 +482,4 @@ def run_components(system, comps, scenario, ssp_name, progress, t_end, master, h
                   time_in_fmus=sum(c.fmu.time_in_fmu for c in comps.values()), plant_warnings=plant.fmu.warnings(),
                   limits=limits, joint_limits=r.first_flag, master=master, law_time_offset=law_time_offset,
                   controller_order={"predicting": predicting, "order_coefficient": order}, ssp=ssp_name,
-                  lag_where=None if scenario.lag is None else scenario.lag.where)
+                  lag_where=None if scenario.lag is None else "plant")

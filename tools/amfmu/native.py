@@ -8,10 +8,9 @@ here as a plan (JSON): the time series' columns as cosim.SOURCES names them (cos
 reads cosim.EXTRA_READS adds, the reference x_ed (reference.py, computed here, handed over as
 little-endian f64) with the divergence threshold cosim.EE_DIVERGED_M, the controller's
 sampling.lawTime, the plant's jointLimit[k] flags, the controller's limits (read in
-initialization mode) and its order outputs (read after the loop), and the harness's lag when
-`[lag] where = "harness"`. The binary writes the rows (data.f64) and the rest (result.json);
-the Result built from them goes through the same summary and metric code (metrics.py) as the
-FMPy harness's.
+initialization mode) and its order outputs (read after the loop). The binary writes the rows
+(data.f64) and the rest (result.json); the Result built from them goes through the same summary
+and metric code (metrics.py) as the FMPy harness's.
 
 The binary is target/release/amfmu-master (AMFMU_MASTER overrides it), built with
 `cargo build --release -p amfmu-master` when it is missing or older than the crate's sources.
@@ -33,7 +32,7 @@ import numpy as np
 from . import cosim, interface, metrics, reference, results, ssp
 from .fmu import HarnessError
 from .interface import ROOT
-from .scenario import Scenario, with_lag
+from .scenario import Scenario
 
 CRATE = "amfmu-master"
 CRATE_DIR = ROOT / "tools" / "master"
@@ -267,11 +266,11 @@ def _call(args: list[str]) -> None:
 
 
 def run(scenario: Scenario, fmu_dir=interface.FMU_DIR, progress=None, t_end=None, master="feedthrough", strict=False,
-        lag=None, ssp_path=None, clock="kh", time_fmus=True, server: Server | None = None,
+        ssp_path=None, clock="kh", time_fmus=True, server: Server | None = None,
         columns: str = "all", timeout: float | None = None) -> cosim.Result:
     """cosim.run with the native master: one co-simulation of `scenario`, its SSP system
     (`ssp_path`, or one written from the scenario to a temporary folder with the FMUs of
-    `fmu_dir`), under `master` (cosim.MASTERS). `lag`, `strict`, `clock` as in cosim.run;
+    `fmu_dir`), under `master` (cosim.MASTERS). `strict`, `clock` as in cosim.run;
     `time_fmus`: time every fmi2 call (Result.time_in_fmus; off for benchmarks, 0 then);
     `server`: run it in that Server (None: in a process of its own); `columns`: "all" (the
     time series of cosim.COLUMNS) or "summary" (only the columns metrics.summary reads,
@@ -279,7 +278,7 @@ def run(scenario: Scenario, fmu_dir=interface.FMU_DIR, progress=None, t_end=None
     `timeout` (s): the server's wall-clock limit for the run (Server.call; with a server only)."""
     if master not in cosim.MASTERS:
         raise HarnessError(f"unknown master '{master}' (one of {', '.join(cosim.MASTERS)})")
-    sc = with_lag(scenario, lag)
+    sc = scenario
     if ssp_path is not None:
         return run_ssp(ssp_path, sc, progress=progress, t_end=t_end, master=master, strict=strict, keep=True,
                        clock=clock, time_fmus=time_fmus, server=server, columns=columns, timeout=timeout)
@@ -320,13 +319,13 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
     path = Path(path)
     if not path.is_file():
         raise HarnessError(f"{path}: no such SSP file")
-    system, harness_lag = cosim.read_run_system(path, scenario)
+    system = cosim.read_run_system(path, scenario)
     work = scratch_dir("amfmu-native-")
     try:
         with zipfile.ZipFile(path) as z:
             mds = {role: _archive_model_description(z, path.name, role, system.components[role], work)
                    for role in ("plant", "controller")}
-        plan, layout = _plan(system, scenario, mds, harness_lag, t_end, clock, work, logged)
+        plan, layout = _plan(system, scenario, mds, t_end, clock, work, logged)
         (work / "plan.json").write_text(json.dumps(plan))
         # a server writes into its own folder, over the last run's files
         out = work / "out" if server is None else server.out_dir()
@@ -362,7 +361,7 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
                         joint_limits={j: _row_time(t) for j, t in r["joint_limits"]}, master=master,
                         law_time_offset=float(r["law_time_offset"]),
                         controller_order={"predicting": predicting, "order_coefficient": order},
-                        ssp=str(path) if keep else None, lag_where=None if scenario.lag is None else scenario.lag.where)
+                        ssp=str(path) if keep else None, lag_where=None if scenario.lag is None else "plant")
 
 
 _X_ED = interface.Lru(8)
@@ -400,7 +399,7 @@ def _read_out(out: Path, logged: list[str]) -> tuple[dict, np.ndarray]:
     return r, full_t.T
 
 
-def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS) -> tuple[dict, dict]:
+def _plan(system, sc, mds, t_end, clock, work, logged=cosim.COLUMNS) -> tuple[dict, dict]:
     """The plan of a run (see the module's description) and what building the Result needs.
     `mds`: the plant's and the controller's ModelDescription; `logged`: the columns."""
     pvars = [v.name for v in mds["plant"].modelVariables]
@@ -439,15 +438,6 @@ def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS
                                                            if k.startswith("reference.")})
     xfile = work / "x_ed.f64"
     _x_ed(times, ref_params, (clock, t0, dt, n) if clock == "kh" else None).tofile(xfile)
-    lag = None
-    if harness_lag is not None:
-        into_plant = {cn.end_connector: cn.start for cn in system.connections if cn.end == "plant"}
-        fed = [cn.end_connector for cn in system.connections if cn.end == "plant" and cn.start == "controller"]
-        for ch in harness_lag.channels:
-            if into_plant.get(ch) != "controller":
-                raise HarnessError(f"lag channel '{ch}' is not a command (one of {', '.join(fed)})")
-        f = cosim.FirstOrderLag(harness_lag.time_constant, dt)
-        lag = {"component": "plant", "inputs": list(harness_lag.channels), "a": f.a, "beta": f.beta}
     plan = {
         "columns": [list(cosim.source(c)) for c in logged],
         "extra_reads": [[c, list(names)] for c, names in cosim.EXTRA_READS.items() if c in system.components],
@@ -458,7 +448,6 @@ def _plan(system, sc, mds, harness_lag, t_end, clock, work, logged=cosim.COLUMNS
                         "labels": ["q" + name[len("jointLimit"):] for name in joint_flags]},
         "init_reads": [["controller", ["limits.thrustMin", "limits.thrustMax"] + lim_torque + lim_tau]],
         "final_reads": {"component": "controller", "reals": ["sampling.orderCoefficient"], "booleans": ["flag.predicting"]},
-        "lag": lag,
         **clock_files,
     }
     return plan, {"n": n, "n_torque": len(lim_torque)}

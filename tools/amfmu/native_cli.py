@@ -105,7 +105,6 @@ def add_parser(sub) -> None:
     r.add_argument("--master", choices=cosim.MASTERS, default="feedthrough")
     r.add_argument("--controller", action="append", metavar="NAME=VALUE", help="set a controller parameter (repeatable)")
     r.add_argument("--plant", action="append", metavar="NAME=VALUE", help="set a plant parameter (repeatable)")
-    r.add_argument("--lag", choices=scenario.LAG_WHERE, default=None, help="who applies a scenario's [lag]")
     r.add_argument("--strict", action="store_true", help="stop on any status other than fmi2OK")
     b = ns.add_parser("bench", help="the 20 s nominal scenario natively and with the FMPy harness in this process: "
                                     "real-time factors and their ratio")

@@ -41,12 +41,12 @@ def _shown(path):
     return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p)
 
 
-def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None, master="feedthrough", strict=False, ssp_path=None, lag=None):
+def run_one(sc, out_root, fmu_dir, make_plots=True, t_end=None, master="feedthrough", strict=False, ssp_path=None):
     """Runs scenario `sc` (its SSP `ssp_path`, or one written to a temporary folder) and writes
     out_root/<name>/: timeseries.csv, summary.json (with the checks), the figures."""
     update, close = _progress(sc.name)
     try:
-        res = cosim.run(sc, fmu_dir=fmu_dir, progress=update, t_end=t_end, master=master, strict=strict, lag=lag,
+        res = cosim.run(sc, fmu_dir=fmu_dir, progress=update, t_end=t_end, master=master, strict=strict,
                         ssp_path=ssp_path)
     finally:
         close()
@@ -167,17 +167,13 @@ def cmd_run(args, run=None):
     out_root = Path(args.out)
     summaries = []
     for sc in scs:
-        lag = args.lag if sc.lag is not None else None
-        if args.lag and sc.lag is None:
-            print(f"  {sc.name} has no [lag]: --lag {args.lag} does not apply", flush=True)
         sc.controller.update(ctl_over)
         sc.plant.update(plant_over)
-        overridden = bool(ctl_over or plant_over) or (lag is not None and lag != sc.lag.where)
-        where = f", lag in the {lag or sc.lag.where}" if sc.lag else ""
+        overridden = bool(ctl_over or plant_over)
+        where = ", lag in the plant" if sc.lag else ""
         how = "natively, " if run is not None else ""
         print(f"running {sc.name} ({how}{args.master}{where}): {sc.description}", flush=True)
-        kw = {"t_end": args.t_end, "master": args.master, "strict": args.strict, "ssp_path": system(sc, args, overridden),
-              "lag": lag}
+        kw = {"t_end": args.t_end, "master": args.master, "strict": args.strict, "ssp_path": system(sc, args, overridden)}
         if run is not None:
             res = run(sc, fmu_dir=args.fmu_dir, **kw)
             s = write_results(res, sc, out_root, make_plots=not args.no_plots)
@@ -203,9 +199,8 @@ def cmd_ssp(args):
         sc = scenario.load(name)
         path, written = ssp.scenario_ssp(sc, args.fmu_dir, args.out)
         errors = ssp.validate(path)
-        note = "" if sc.lag is None or sc.lag.where == "plant" else " (the [lag] is the harness's: not in the SSP)"
         print(f"{_shown(path)}: {'written' if written else 'up to date'}, "
-              f"{'valid SSP 1.0' if not errors else 'INVALID'}{note}", flush=True)
+              f"{'valid SSP 1.0' if not errors else 'INVALID'}", flush=True)
         for e in errors:
             print(f"  {e}", flush=True)
         status = status or (1 if errors else 0)

@@ -16,18 +16,14 @@ What the tables become there:
   `.force[1..3]`, `.moment[1..3]`; active while t_start <= t < t_stop, t the communication
   point at which the plant's step starts;
 - `[lag]` (`time_constant` T in s, `channels`: command names, e.g. "thrust", "torque[1]"):
-  the first-order actuator lag T dy/dt = u - y on those commands, started at the first one.
-  `where` says who applies it:
-    - "plant" (default): the plant's own parameters `lag.<channel>` = T (the lag integrated in
-      the plant's RK4, exact under the held input); any engine running the SSP reproduces it;
-    - "harness": the SSP carries no lag; the harness's FirstOrderLag (cosim.py) sits between
-      controller and plant and hands the plant the mean of y over each step (the old
-      harness's scheme, kept for comparison). Third-party engines cannot reproduce this: they
-      run the SSP as written, without the lag.
-  `amfmu run --lag plant|harness` overrides `where` for any scenario with a [lag]."""
+  the first-order actuator lag T dy/dt = u - y on those commands, started at the first one:
+  the plant's own parameters `lag.<channel>` = T (the lag integrated in the plant's RK4,
+  exact under the held input), so any engine running the SSP reproduces it. (`where`, if
+  given, must be "plant": the harness's old step-mean lag between controller and plant is
+  retired; its comparison with the plant's is a result in docs/masters.md.)"""
 
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .fmu import HarnessError
@@ -45,7 +41,6 @@ class Wrench:
     moment: list
 
 
-LAG_WHERE = ("plant", "harness")
 TARGETS = ("base", "ee")
 
 
@@ -53,7 +48,7 @@ TARGETS = ("base", "ee")
 class Lag:
     time_constant: float
     channels: list
-    where: str = "plant"  # LAG_WHERE: the plant's lag.* parameters, or the harness's FirstOrderLag
+    where: str = "plant"  # who applies it: the plant's lag.* parameters, the only choice
 
 
 Window = tuple[float, float]
@@ -147,8 +142,9 @@ def _wrench(w: dict, where: str) -> Wrench:
 
 def _lag(d: dict, where: str) -> Lag:
     lag = Lag(**d)
-    if lag.where not in LAG_WHERE:
-        raise HarnessError(f"{where}: [lag] where must be one of {', '.join(map(repr, LAG_WHERE))}, not {lag.where!r}")
+    if lag.where != "plant":
+        raise HarnessError(f"{where}: [lag] where = {lag.where!r}: the lag is the plant's own (its lag.* parameters, "
+                           "exact under the held command); the harness's step-mean lag was retired: leave `where` out")
     if not (_number(lag.time_constant) and lag.time_constant > 0):
         raise HarnessError(f"{where}: [lag] time_constant must be a positive number (s), not {lag.time_constant!r}")
     if not (isinstance(lag.channels, list) and lag.channels and all(isinstance(c, str) for c in lag.channels)):
@@ -183,14 +179,3 @@ def load(name_or_path) -> Scenario:
     except (KeyError, TypeError) as e:
         raise HarnessError(f"{p.name}: malformed scenario ({e})") from None
 
-
-def with_lag(sc: Scenario, where: str | None) -> Scenario:
-    """`sc` with its [lag] applied by `where` (LAG_WHERE; None: as the scenario says). A copy
-    when it changes; HarnessError for a scenario without a [lag]."""
-    if where is None or (sc.lag is not None and sc.lag.where == where):
-        return sc
-    if where not in LAG_WHERE:
-        raise HarnessError(f"lag: where must be one of {', '.join(LAG_WHERE)}, not {where!r}")
-    if sc.lag is None:
-        raise HarnessError(f"scenario '{sc.name}' has no [lag] to apply in the {where}")
-    return replace(sc, lag=replace(sc.lag, where=where))

@@ -9,7 +9,7 @@ under the same name (plant state -> controller, commands -> plant, wrenches -> p
 scenario parameter becomes an inline SSV parameter set of its component (a ParameterBinding),
 checked against the modelDescriptions first (libcosim only logs a warning for an unknown
 name): the `[plant]` and `[controller]` tables, the `[[wrench]]` entries as the wrench
-source's window parameters, the `[lag]` table (where = "plant") as the plant's `lag.*`
+source's window parameters, the `[lag]` table as the plant's `lag.*`
 parameters (scenario.py says how). DefaultExperiment 0..t_end, the communication step as
 OSP's FixedStepAlgorithm annotation (SSP 1.0 has no step element). The SSD uses the literal
 prefixes ssd/ssc/ssv/osp: libcosim and ecos match element names with their prefixes. The
@@ -238,7 +238,7 @@ def scenario_parameters(sc, variables) -> dict[str, dict]:
     """{component: {parameter: value}} of a scenario (scenario.py: the tables and what they
     become); `variables`: {component: model_variables} of the FMUs."""
     plant = dict(sc.plant)
-    if sc.lag is not None and sc.lag.where == "plant":
+    if sc.lag is not None:
         for ch in sc.lag.channels:
             name = LAG_PREFIX + ch
             v = variables["plant"].get(name)
@@ -272,7 +272,7 @@ def _scenario_ssd(sc, fmu_dir):
     variables = {c: model_variables(p) for c, p in fmus.items()}
     lag = ""
     if sc.lag is not None:
-        lag = f"; actuator lag in the {sc.lag.where}" + (" (not in this SSP)" if sc.lag.where == "harness" else "")
+        lag = "; actuator lag in the plant"
     doc = system_structure(fmu_dir, scenario_parameters(sc, variables), sc.dt, sc.t_end, name=sc.name,
                            description=f"{sc.name}: {sc.description}{lag}", variables=variables)
     return _ssd_bytes(doc), fmus

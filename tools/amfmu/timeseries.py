@@ -1,9 +1,8 @@
 """The time series of a run and what describes it: its COLUMNS and where each comes from
 (SOURCES: a component's output or input, the time, the reference, the error), the Result of a
-run, the harness's FirstOrderLag, and how a master keeps time (CLOCKS, communication_points).
+run, and how a master keeps time (CLOCKS, communication_points).
 Shared by both masters (cosim.py, native.py) and the metrics; cosim re-exports every name."""
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -85,24 +84,6 @@ def source(column: str) -> tuple[str, str]:
     return src, var + sep + rest
 
 
-class FirstOrderLag:
-    """T ẏ = u − y per channel, exact over each step for the held command; the plant gets
-    the mean of y over the step (what a zero-order-hold plant input can represent). The
-    harness's lag (`[lag] where = "harness"`), kept for comparison with the plant's own."""
-
-    def __init__(self, time_constant, dt):
-        self.a = math.exp(-dt / time_constant)
-        self.beta = time_constant / dt * (1.0 - self.a)
-        self.y = None
-
-    def __call__(self, u):
-        if self.y is None:
-            self.y = np.array(u, dtype=float)  # start at the first command (trimmed actuators)
-        mean = u + (self.y - u) * self.beta
-        self.y = u + (self.y - u) * self.a
-        return mean
-
-
 def _row_time(t: float) -> float:
     """A communication point as the time series writes it (12 significant digits): k h
     without its floating-point noise."""
@@ -130,7 +111,7 @@ class Result:
     # (None values when the controller ended in an error state)
     controller_order: dict | None = None
     ssp: str | None = None  # the SSP archive run (None: a temporary one)
-    lag_where: str | None = None  # who applied the scenario's [lag]: "plant", "harness" (None: no lag)
+    lag_where: str | None = None  # "plant" when the scenario has a [lag] (the plant's own lag.*), else None
 
     def col(self, name):
         return self.data[:, COL[name]]

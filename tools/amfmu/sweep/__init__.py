@@ -43,8 +43,7 @@ variant, the grid point, the Monte-Carlo sample (a later one wins), references l
 - `t_end`, `dt` (s), `master` (cosim.MASTERS), `scenario` (another base scenario, e.g. per variant),
   `metrics.from` (s: the start of the metrics' window, scenario.Metrics);
 - `lag.time_constant` (s; 0: no lag; the plant's `lag.thrust`, `lag.torque[k]` through the
-  scenario's [lag], on thrust and body torques unless the base says otherwise), `lag.channels`,
-  `lag.where`;
+  scenario's [lag], on thrust and body torques unless the base says otherwise), `lag.channels`;
 - `wrench.scale` (every window's force and moment), `wrench[k].scale`, `wrench[k].t_start`,
   `.t_stop`, `.target`, `.force[j]`, `.moment[j]` (k, j from 1);
 - `attitude.bandwidth` (rad/s): the attitude loop with a double pole at -w on every axis,

@@ -60,10 +60,10 @@ def _set(sc, urdf, addr, v):
             sc.lag = scenario.Lag(float(v), list(DEFAULT_LAG_CHANNELS))
         else:
             sc.lag.time_constant = float(v)
-    elif addr in ("lag.channels", "lag.where"):
+    elif addr == "lag.channels":
         if sc.lag is None:
             raise SweepError(f"{addr}: the scenario has no [lag] (set lag.time_constant first)")
-        setattr(sc.lag, addr[4:], list(v) if addr == "lag.channels" else v)
+        sc.lag.channels = list(v)
     elif addr == "wrench.scale":
         for w in sc.wrenches:
             w.force, w.moment = [v * x for x in w.force], [v * x for x in w.moment]

@@ -69,7 +69,7 @@ def available() -> list[str]:
 
 
 def _address_ok(addr: str) -> bool:
-    if addr in ("t_end", "dt", "master", "scenario", "metrics.from", "lag.time_constant", "lag.channels", "lag.where",
+    if addr in ("t_end", "dt", "master", "scenario", "metrics.from", "lag.time_constant", "lag.channels",
                 "wrench.scale", "attitude.bandwidth"):
         return True
     head, _, rest = addr.partition(".")
@@ -95,7 +95,7 @@ def _check_params(d, where) -> dict:
     for addr in d:
         if not _address_ok(addr):
             raise SweepError(f"{where}: unknown parameter '{addr}' (plant.*, controller.*, t_end, dt, master, scenario, "
-                             "lag.time_constant, lag.channels, lag.where, wrench.scale, wrench[k].<field>, attitude.bandwidth, "
+                             "lag.time_constant, lag.channels, wrench.scale, wrench[k].<field>, attitude.bandwidth, "
                              f"urdf.<{'|'.join([*URDF_SCALARS, *URDF_VECTORS])}>)")
     return dict(d)
 

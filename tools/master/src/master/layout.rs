@@ -1,4 +1,4 @@
-//! What a run knows before it starts (cosim.py's layout), from the SSD, the
+//! What a run knows before it starts (master.py's `_layout`), from the SSD, the
 //! modelDescriptions and the [`Plan`]: the clock, the connections and each component's
 //! reads, writes and sources, the groups the protocols go through, the row's columns.
 
@@ -18,16 +18,8 @@ pub(super) enum Src {
     Const(f64),
 }
 
-pub(super) struct LagState {
-    pub(super) idx: Vec<usize>,
-    pub(super) a: f64,
-    pub(super) beta: f64,
-    pub(super) y: Vec<f64>,
-    pub(super) started: bool,
-}
-
 /// One component in the master: what is read from it and set into it, and where its inputs
-/// come from (cosim.py's `_Component`).
+/// come from (master.py's `_Component`).
 pub(super) struct Comp {
     pub(super) feedthrough: bool,
     pub(super) out_names: Vec<String>,
@@ -42,7 +34,6 @@ pub(super) struct Comp {
     /// (source component, input indices, its output indices)
     pub(super) sources: Vec<(usize, Vec<usize>, Vec<usize>)>,
     pub(super) linear: Option<(Vec<f64>, Vec<f64>)>,
-    pub(super) lag: Option<LagState>,
 }
 
 pub(super) struct Joint {
@@ -99,7 +90,7 @@ pub(super) struct Groups {
 /// The reference trajectory: (component, its outputs' indices, the values, the limit).
 pub(super) type RefTrack = (usize, Vec<usize>, Vec<f64>, f64);
 
-/// What a run knows about the system before it starts (cosim.py's layout): the components'
+/// What a run knows about the system before it starts (master.py's `_layout`): the components'
 /// reads, writes and sources, the groups the protocols go through, the columns.
 pub(super) struct Layout {
     pub(super) names: Vec<String>,
@@ -197,18 +188,6 @@ pub(super) fn layout(sys: &System, plan: &Plan, opt: &Options) -> Result<Layout,
         }
     };
     wire(sys, &mut comps, &into, &names)?;
-    if let Some(lag) = &plan.lag {
-        let c = comp_index(&lag.component)?;
-        let mut idx = Vec::new();
-        for ch in &lag.inputs {
-            let i = position(&comps[c].in_names, ch).ok_or_else(|| {
-                format!("lag channel '{ch}' is not a connected input of '{}' (one of {})", lag.component, comps[c].in_names.join(", "))
-            })?;
-            idx.push(i);
-        }
-        let m = idx.len();
-        comps[c].lag = Some(LagState { idx, a: lag.a, beta: lag.beta, y: vec![0.0; m], started: false });
-    }
     let groups = groups(&comps, &names)?;
     let (cols, header) = columns(sys, plan, &comps, reference.as_ref())?;
     let dep_cols: Vec<(usize, usize, usize)> =
@@ -313,7 +292,6 @@ fn components(sys: &System, names: &[String]) -> Result<(Vec<Vec<usize>>, Vec<Co
             in_buf: Vec::new(),
             sources: Vec::new(),
             linear: None,
-            lag: None,
         });
     }
     Ok((into, comps))

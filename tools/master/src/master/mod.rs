@@ -21,9 +21,7 @@
 //! - `joint_flags`: Boolean outputs sampled after every step of their component, reported as
 //!   the first time each was true;
 //! - `init_reads` (Reals read in initialization mode, after the parameters: the controller's
-//!   limits), `final_reads` (after the loop: how the controller read the master);
-//! - `lag`: the harness's first-order lag on some inputs of a component (`[lag] where =
-//!   "harness"`; its coefficients `a`, `beta` computed by the harness).
+//!   limits), `final_reads` (after the loop: how the controller read the master).
 //!
 //! The loop allocates nothing: every buffer is sized before it starts, and messages are only
 //! formatted when a run stops.
@@ -39,5 +37,5 @@ mod protocols;
 mod pyfmt;
 
 pub use cpu::process_cpu_time;
-pub use plan::{FinalReads, JointFlags, Lag, Master, Options, Outcome, Plan, Reference};
+pub use plan::{FinalReads, JointFlags, Master, Options, Outcome, Plan, Reference};
 pub use protocols::{run, run_into};

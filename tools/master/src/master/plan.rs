@@ -72,16 +72,6 @@ pub struct FinalReads {
     pub booleans: Vec<String>,
 }
 
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Lag {
-    pub component: String,
-    pub inputs: Vec<String>,
-    /// y ← u + (y − u)·a; the input set is the step mean u + (y − u)·beta.
-    pub a: f64,
-    pub beta: f64,
-}
-
 /// What the harness adds to the SSP system (see the module's description).
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -99,8 +89,6 @@ pub struct Plan {
     pub init_reads: Vec<(String, Vec<String>)>,
     #[serde(default)]
     pub final_reads: Option<FinalReads>,
-    #[serde(default)]
-    pub lag: Option<Lag>,
     /// The communication points (little-endian f64, at least n + 2: one past the last row) and
     /// the step sizes (at least n + 1), when the master keeps time otherwise than t0 + k·h and
     /// h (cosim.py's clocks: integer nanoseconds, a running sum).

@@ -1,4 +1,4 @@
-//! The run: every fmi2 call of the three protocols in cosim.py's order. [`Run`] makes one
+//! The run: every fmi2 call of the three protocols in master.py's order. [`Run`] makes one
 //! component's gets, sets and steps with the harness's status check; [`run_into`] sets up
 //! (initialization mode, the initial exchange), loops over the communication points (the
 //! outputs as the master transfers them, the row, the step) and reads what follows the loop.
@@ -95,8 +95,7 @@ impl Run<'_> {
         self.check(c, r, &|| format!("fmi2DoStep at t = {t:.3} s"))
     }
 
-    /// Its input values from the sources' latest outputs; the harness's lag, if any,
-    /// advances one step (cosim.py's `_Component.inputs`).
+    /// Its input values from the sources' latest outputs (master.py's `_Component.inputs`).
     fn inputs(&mut self, c: usize) {
         let mut v = std::mem::take(&mut self.comps[c].in_buf);
         for (src, di, si) in &self.comps[c].sources {
@@ -112,20 +111,6 @@ impl Run<'_> {
             }
             for (x, o) in v.iter_mut().zip(o) {
                 *x += o;
-            }
-        }
-        if let Some(lag) = &mut comp.lag {
-            if !lag.started {
-                for (y, i) in lag.y.iter_mut().zip(&lag.idx) {
-                    *y = v[*i]; // start at the first command (trimmed actuators)
-                }
-                lag.started = true;
-            }
-            for (y, i) in lag.y.iter_mut().zip(&lag.idx) {
-                let u = v[*i];
-                let mean = u + (*y - u) * lag.beta;
-                *y = u + (*y - u) * lag.a;
-                v[*i] = mean;
             }
         }
         comp.in_buf = v;
@@ -221,7 +206,7 @@ impl Run<'_> {
     }
 
     /// Every component's outputs at communication point k, as `master` transfers them, then
-    /// the inputs for the step from it (the harness's lag advances here, once per step).
+    /// the inputs for the step from it.
     /// `Some(c)`: under the feedthrough master, component `c`'s outputs are not finite.
     fn transfer(&mut self, master: Master, g: &Groups, k: usize, clock: &Clock) -> Result<Option<usize>, String> {
         match master {

@@ -219,7 +219,7 @@ def test_what_a_scenario_cannot_be_is_a_clear_error(fmu_dir, tmp_path):
     assert not list(tmp_path.iterdir())
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "bad"\nt_end = 1.0\ndt = 0.001\n[lag]\ntime_constant = 0.1\nchannels = ["thrust"]\nwhere = "fmu"\n')
-    with pytest.raises(scenario.HarnessError, match="where must be one of 'plant', 'harness'"):
+    with pytest.raises(scenario.HarnessError, match=r"\[lag\] where = 'fmu': the lag is the plant's own"):
         scenario.load(bad)
     bad.write_text('name = "bad"\nt_end = 1.0\ndt = 0.001\n[[wrench]]\ntarget = "ee"\nt_start = 0.1\nt_stop = 0.2\n'
                    'force = [1.0, 2.0]\nmoment = [0.0, 0.0, 0.0]\n')

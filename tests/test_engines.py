@@ -118,7 +118,7 @@ def test_every_scenario_ssp_validates_and_holds_the_scenario(name, ssp_dir, fmu_
     plant = {k: v for k, v in sets.get("plant", {}).items() if not k.startswith("lag.")}
     assert plant == sc.plant
     lag = {k: v for k, v in sets.get("plant", {}).items() if k.startswith("lag.")}
-    if sc.lag is not None and sc.lag.where == "plant":
+    if sc.lag is not None:  # the plant's own lag, the only kind
         assert lag == {f"lag.{ch}": sc.lag.time_constant for ch in sc.lag.channels}
     else:
         assert lag == {}

@@ -39,7 +39,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("decouple_closed_form (what the law uses: Schur complements of M)", |b| {
         b.iter(|| fmu_controller::decoupling::decouple_closed_form(&model, black_box(&data)).unwrap())
     });
-    let rp = fmu_controller::reference::ReferenceParams::default();
+    let rp = trajectory::ReferenceParams::default();
     g.bench_function("reference (27)-(33)", |b| b.iter(|| rp.eval(black_box(3.7))));
     let u = fmu_controller::predict::Actuation {
         thrust: 540.0,

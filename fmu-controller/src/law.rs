@@ -6,7 +6,7 @@ use crate::attitude::{attitude_control, AttitudeGains, AttitudeOut};
 use crate::com_control::{com_control, ComGains, ComOut};
 use crate::decoupling::{decouple, decouple_closed_form, Decoupling};
 use crate::predict::{predict, Actuation, PredictError};
-use crate::reference::{RefSample, ReferenceParams};
+use trajectory::{RefSample, ReferenceParams};
 use crate::robust::{RobustParams, RobustState};
 use crate::task::TaskJacobian;
 pub use crate::task_control::TaskGains;

@@ -1,6 +1,6 @@
 //! `AerialManipulatorController`: the task-space tracking law of Garofalo, Beck, Ott,
 //! eqs (3)–(22), as an FMI 2.0 co-simulation FMU. The law is pure math, testable without
-//! FMI: [`reference`] (27)–(33), [`decoupling`] (3)–(7), [`com_control`] (10)–(13),
+//! FMI (the reference (27)–(33) in the `trajectory` crate): [`decoupling`] (3)–(7), [`com_control`] (10)–(13),
 //! [`attitude`] (14)–(16), [`orientation`] (the end-effector error), [`task_control`]
 //! (17)–(20), [`law`] (the assembly (8), (22)), [`robust`] and [`predict`] (beyond the paper).
 //! The FMU around it, one concern a file: [`variables`] (the table), [`values`] (values ↔
@@ -16,7 +16,6 @@ pub mod law;
 mod order;
 pub mod orientation;
 pub mod predict;
-pub mod reference;
 pub mod robust;
 mod sampling;
 pub mod task;

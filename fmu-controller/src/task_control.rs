@@ -5,7 +5,7 @@
 
 use crate::decoupling::ClosedFormDecoupling;
 use crate::orientation::{orientation_error, OrientationError};
-use crate::reference::RefSample;
+use trajectory::RefSample;
 use crate::task::{TaskJacobian, Q3};
 use crate::types::*;
 use dynamics::{AerialManipulatorData, AerialManipulatorState};
@@ -86,17 +86,19 @@ pub fn task_control(gains: &TaskGains, cond_max: f64, i: &TaskInputs) -> TaskOut
     let mut y_err = V7::zeros();
     y_err.fixed_rows_mut::<3>(0).copy_from(&(data.ee_p - r.x_ed[0]));
     y_err.fixed_rows_mut::<3>(3).copy_from(&ori.e);
-    y_err[6] = x.q[2];
+    y_err[6] = x.q[2] - r.q3[0];
     let mut yd_dot = V7::zeros();
     yd_dot.fixed_rows_mut::<3>(0).copy_from(&r.x_ed[1]);
     yd_dot.fixed_rows_mut::<3>(3).copy_from(&r.w_ed);
+    yd_dot[6] = r.q3[1];
     let mut yd_ddot = V7::zeros();
     yd_ddot.fixed_rows_mut::<3>(0).copy_from(&r.x_ed[2]);
     yd_ddot.fixed_rows_mut::<3>(3).copy_from(&r.dw_ed);
+    yd_ddot[6] = r.q3[2];
     let mut y_err_dot = V7::zeros();
     y_err_dot.fixed_rows_mut::<3>(0).copy_from(&(ydot.fixed_rows::<3>(0) - r.x_ed[1]));
     y_err_dot.fixed_rows_mut::<3>(3).copy_from(&ori.e_dot);
-    y_err_dot[6] = x.v[Q3];
+    y_err_dot[6] = x.v[Q3] - r.q3[1];
     // (18), (19)
     let ky = &gains.ky;
     let rho = d.rho(&x.v);

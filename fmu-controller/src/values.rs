@@ -103,5 +103,5 @@ pub fn write_outputs(v: &mut Values, o: &ControlOutput, estimate: &V3) {
     v.set_reals(r.ref_ee_position, o.reference.x_ed[0].as_slice());
     v.set_reals(r.ref_ee_r, o.reference.r_ed.transpose().as_slice());
     v.set_reals(r.ref_com_position, o.reference.x_d[0].as_slice());
-    v.real[r.ref_yaw] = o.reference.yaw;
+    v.real[r.ref_yaw] = o.reference.heading[0];
 }

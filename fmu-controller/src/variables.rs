@@ -3,7 +3,7 @@
 //! Table I, the reference's constants, and diagnostics.
 
 use crate::law::ControllerParams;
-use crate::reference::ReferenceParams;
+use trajectory::ReferenceParams;
 use crate::sampling::HOLD_STEPS;
 use fmi_export::model_description::{variables, Var, Vr};
 use fmu_common::{add_limits, add_robot, CommandVrs, LimitVrs, RobotVrs, Side, StateVrs};

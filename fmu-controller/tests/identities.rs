@@ -10,7 +10,7 @@ use dynamics::*;
 use fmu_controller::com_control::{com_control, ComGains};
 use fmu_controller::law::ControllerParams;
 use fmu_controller::orientation::orientation_error;
-use fmu_controller::reference::ReferenceParams;
+use trajectory::ReferenceParams;
 use fmu_controller::types::*;
 use nalgebra::SVector;
 

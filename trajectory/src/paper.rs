@@ -3,7 +3,7 @@
 //! `b1d = [cos φ4, sin φ4, 0]` and CoM reference `x_d = x_c + R_z(φ4) r_o` up to its 4th
 //! derivative.
 
-use crate::types::{M3, V3};
+use crate::{RefSample, V3};
 use dynamics::spatial::{rot_x, rot_y, rot_z};
 
 /// Constants of (28)–(33); defaults are the paper's.
@@ -42,23 +42,6 @@ impl Default for ReferenceParams {
             yaw_rate: 0.5,
         }
     }
-}
-
-/// The reference at one instant. `[k]` is the k-th time derivative.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RefSample {
-    /// End-effector position and its first two derivatives.
-    pub x_ed: [V3; 3],
-    pub r_ed: M3,
-    /// World angular velocity of `R_ed` and its derivative.
-    pub w_ed: V3,
-    pub dw_ed: V3,
-    /// CoM reference and derivatives 0..=4.
-    pub x_d: [V3; 5],
-    /// Heading `b1d` and derivatives 0..=2.
-    pub b1d: [V3; 3],
-    /// φ4 (the yaw reference).
-    pub yaw: f64,
 }
 
 /// `sin(w t)`, `cos(w t)` and their time derivatives, from one `sin_cos`.
@@ -147,6 +130,6 @@ impl ReferenceParams {
             let k = k as u32;
             V3::new(hy.dcos(k), hy.dsin(k), 0.0)
         });
-        RefSample { x_ed, r_ed, w_ed, dw_ed, x_d, b1d, yaw: psi * t }
+        RefSample { x_ed, r_ed, w_ed, dw_ed, x_d, b1d, heading: [psi * t, psi, 0.0], q3: [0.0; 3] }
     }
 }

@@ -1,10 +1,12 @@
 //! Reference trajectories for the aerial-manipulator law, pure math (no FMI): one
 //! [`RefSample`] per instant with the derivative chain the law needs.
 //! - [`paper`]: the paper's reference, eqs (27)–(33), analytic;
-//! (waypoint missions and the Taylor continuation follow in their own modules).
+//! - [`taylor`]: a sample carried forward by its own derivatives (the controller's prediction);
+//! (waypoint missions follow in their own modules).
 
 pub mod paper;
 pub mod sample;
+pub mod taylor;
 
 pub use paper::ReferenceParams;
 pub use sample::{b1d_of_heading, RefSample};

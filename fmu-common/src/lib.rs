@@ -1,9 +1,11 @@
 //! Variables and helpers both FMUs share, so their tables and checks cannot drift apart:
 //! the robot description (`robotDescription`, `armature[k]`, `g`), the Table I actuator
 //! limits (`limits.*`), and reading 3-vectors and row-major 3×3 matrices from the values;
-//! [`persist`]: a model's part of an FMU state, declared once.
+//! [`persist`]: a model's part of an FMU state, declared once; [`reference`]: the reference
+//! block a trajectory source outputs and the controller receives.
 
 pub mod persist;
+pub mod reference;
 
 use dynamics::scenario::{self, Limits};
 use dynamics::spatial::{Mat3, Vec3};

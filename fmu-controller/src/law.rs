@@ -25,6 +25,8 @@ pub struct ControllerParams {
     pub limits: Limits,
     pub saturate: bool,
     pub reference: ReferenceParams,
+    /// The reference from the inputs (`reference.external`) instead of (27)–(33).
+    pub reference_external: bool,
     /// Above this 1-norm condition number of J3, a damped inverse replaces J3⁻¹ (Assumption 1).
     pub cond_max: f64,
     /// Floor on ‖f_d‖, N (Assumption 2).
@@ -52,6 +54,7 @@ impl Default for ControllerParams {
             limits: Limits::default(),
             saturate: true,
             reference: ReferenceParams::default(),
+            reference_external: false,
             cond_max: 1e4,
             thrust_floor: 1.0,
             robust: RobustParams::default(),
@@ -212,8 +215,17 @@ impl Controller {
         })
     }
 
-    /// One evaluation of the law at time `t` for the measured state `x`.
+    /// One evaluation of the law at time `t` for the measured state `x`, with the paper's
+    /// reference (27)–(33) of time `t`.
     pub fn evaluate(&mut self, t: f64, x: &AerialManipulatorState) -> Result<ControlOutput, ControlError> {
+        let r = self.params.reference.eval(t);
+        self.evaluate_with(&r, x)
+    }
+
+    /// One evaluation of the law for the measured state `x` and the reference `r` of the
+    /// same instant.
+    pub fn evaluate_with(&mut self, r: &RefSample, x: &AerialManipulatorState) -> Result<ControlOutput, ControlError> {
+        let r = *r;
         if !x.is_finite() {
             return Err(ControlError::NonFiniteState);
         }
@@ -222,7 +234,6 @@ impl Controller {
         let data = &*self.data;
         let d = decouple_closed_form(&self.model, data).ok_or(ControlError::SingularMassMatrix)?;
         let m = self.model.total_mass;
-        let r = p.reference.eval(t);
         let (r_b, w_b) = (x.r, x.omega_b());
         // CoM loop and desired attitude
         let com = com_control(&p.com, m, self.model.gravity, &data.com, &data.com_velocity, &r_b, &w_b, &r, p.thrust_floor);

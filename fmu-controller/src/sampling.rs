@@ -11,6 +11,7 @@ use crate::{predict, robust, vrs, ControllerFmu};
 use dynamics::AerialManipulatorState;
 use fmi_export::{FmuModel, Logger, Values};
 use fmu_common::Commands;
+use trajectory::RefSample;
 
 /// Start value of `startup.holdSteps`: how many steps the start state may stand in for
 /// inputs that are all zero.
@@ -239,8 +240,13 @@ impl ControllerFmu {
             (base.time, base.x)
         };
         self.advance_robust(t_law);
+        let reference = self.external_reference(v, inputs_time, t_law)?;
         let ctl = self.ctl.as_mut().expect("controller built at initialization");
-        let o = ctl.evaluate(t_law, &x).map_err(|e| format!("at t = {t_law} s: {e}"))?;
+        let o = match reference {
+            Some(r) => ctl.evaluate_with(&r, &x),
+            None => ctl.evaluate(t_law, &x),
+        }
+        .map_err(|e| format!("at t = {t_law} s: {e}"))?;
         let g = &mut self.guards;
         if o.task.singular && !g.singular {
             log.warning(&format!("t = {t_law:.3} s: cond(J3) = {:.3e} exceeds guard.condMax; using a damped inverse", o.task.cond_j3));
@@ -262,6 +268,29 @@ impl ControllerFmu {
         v.real[r.order_coefficient] = self.s.order.coefficient();
         v.boolean[r.flag_predicting] = predicting;
         Ok(())
+    }
+
+    /// With `reference.external`, the reference of the `traj.*` inputs, which go with the
+    /// state of the inputs' time, carried to the law's time `t_law` by its derivatives
+    /// ([`trajectory::RefSample::advanced`]: a prediction under a Jacobi master). During the
+    /// start-up hold, inputs that are all zero are stood in for by their start values, of
+    /// the start time. `None`: the paper's reference (27)–(33).
+    fn external_reference(&self, v: &Values, inputs_time: f64, t_law: f64) -> Result<Option<RefSample>, String> {
+        let external = self.ctl.as_ref().is_some_and(|c| c.params.reference_external);
+        if !external {
+            return Ok(None);
+        }
+        let traj = &vrs().traj;
+        let (r, time) = if self.s.holding && traj.all_zero(v) {
+            let start = Values::from_table(&Self::description().table);
+            (traj.read(&start).expect("the traj.* start values are a valid reference"), self.s.start_time)
+        } else {
+            let r = traj.read(v).map_err(|e| {
+                format!("{e} (reference.external = true: the reference comes from the traj.* inputs; connect them to a trajectory source)")
+            })?;
+            (r, inputs_time)
+        };
+        Ok(Some(r.advanced(t_law - time)))
     }
 
     /// A fresh start (initialization mode, or its end): everything that evolves in time

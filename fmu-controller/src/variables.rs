@@ -3,9 +3,9 @@
 //! Table I, the reference's constants, and diagnostics.
 
 use crate::law::ControllerParams;
-use trajectory::ReferenceParams;
 use crate::sampling::HOLD_STEPS;
 use fmi_export::model_description::{variables, Var, Vr};
+use fmu_common::reference::{PaperVrs, ReferenceVrs};
 use fmu_common::{add_limits, add_robot, CommandVrs, LimitVrs, RobotVrs, Side, StateVrs};
 
 const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -14,10 +14,12 @@ variables! {
     /// First value reference of every (vector) variable.
     pub struct Vrs in t {
         let d = ControllerParams::default();
-        let rp = ReferenceParams::default();
         /// `base.position[k]`, `base.R[i,j]`, `base.velocity[k]`, `base.omega[k]`, `q[k]`, `qd[k]`: the plant's state (same names).
         pub state: StateVrs = StateVrs::add(&mut t, Side::Input);
-        let inputs: Vec<Vr> = state.all();
+        /// `traj.*`: the reference from a source (`reference.external`; names as a Trajectory FMU's outputs).
+        pub traj: ReferenceVrs = ReferenceVrs::add(&mut t, Side::Input);
+        let inputs: Vec<Vr> = state.all().into_iter().chain(traj.all()).collect();
+        let traj_inputs: Vec<Vr> = traj.all();
         let par = |n: &str, u: &str, desc: &str| Var::real(n).parameter().unit(u).describe(desc);
         let diag3 = |m: &nalgebra::Matrix3<f64>| [m[(0, 0)], m[(1, 1)], m[(2, 2)]];
         pub kx: Vr = t.add_vector(par("Kx", "N/m", "CoM stiffness K_x (diagonal), eq (10)").min(0.0), &diag3(&d.com.kx));
@@ -34,18 +36,14 @@ variables! {
         pub kz: Vr = t.add_vector(par("Kz", "N.m.s/rad", "Task velocity gains K_z (diagonal), eq (19)").min(0.0), &kz_diag);
         pub limits: LimitVrs = add_limits(&mut t);
         pub saturate: Vr = t.add(Var::boolean("saturate").parameter().start_bool(d.saturate).describe("Saturate the commands to the limits"));
-        pub ref_center: Vr = t.add_vector(par("reference.center", "m", "Centre of the basic motion x_c, eq (28)"), rp.center.as_slice());
-        pub ref_basic_amplitude: Vr = t.add(par("reference.basicAmplitude", "m", "Amplitude of the basic motion, eq (28)").start(rp.basic_amplitude));
-        pub ref_basic_frequency: Vr = t.add(par("reference.basicFrequency", "rad/s", "Angular frequency of the basic motion, eq (28)").start(rp.basic_frequency));
-        pub ref_drift: Vr = t.add(par("reference.drift", "1/s", "Vertical drift inside the basic motion, eq (28)").start(rp.drift));
-        pub ref_agile_amplitude: Vr = t.add(par("reference.agileAmplitude", "m", "Amplitude of the agile motion x_a, eq (28)").start(rp.agile_amplitude));
-        pub ref_agile_frequency: Vr = t.add(par("reference.agileFrequency", "rad/s", "Angular frequency of the agile motion, eq (28)").start(rp.agile_frequency));
-        pub ref_orientation_amplitude: Vr = t.add(par("reference.orientationAmplitude", "rad", "Amplitude of phi1, phi2, phi3, eq (31)").start(rp.orientation_amplitude));
-        pub ref_orientation_frequency: Vr = t.add(
-                par("reference.orientationFrequency", "rad/s", "Angular frequency of phi1, phi2, phi3, eq (31)").start(rp.orientation_frequency),
-            );
-        pub ref_com_offset: Vr = t.add_vector(par("reference.comOffset", "m", "CoM offset r_o, eq (33)"), rp.com_offset.as_slice());
-        pub ref_yaw_rate: Vr = t.add(par("reference.yawRate", "rad/s", "Heading rate of phi4 = rate * t, eq (32)").start(rp.yaw_rate));
+        /// `reference.*`: the constants of the paper's reference (27)-(33) (same names as a Trajectory FMU's).
+        pub paper: PaperVrs = PaperVrs::add(&mut t);
+        pub ref_external: Vr = t.add(Var::boolean("reference.external").parameter().start_bool(d.reference_external).describe(
+                "Take the reference from the traj.* inputs (a trajectory source: the end-effector pose with two derivatives, the \
+                 CoM to its snap, heading and q3 with two derivatives, world frame) instead of the paper's (27)-(33); the inputs \
+                 of a communication point go with the state of that point, and a prediction (sampling.predict) carries them to \
+                 its time by Taylor. false: the reference.* constants above",
+            ));
         pub cond_max: Vr = t.add(par("guard.condMax", "1", "cond(J3) above which a damped inverse replaces J3^-1 (Assumption 1)").min(1.0).start(d.cond_max));
         pub thrust_floor: Vr = t.add(par("guard.thrustFloor", "N", "Floor on |f_d| (Assumption 2)").min(0.0).start(d.thrust_floor));
         pub robot: RobotVrs = add_robot(&mut t);
@@ -105,11 +103,11 @@ variables! {
         pub flag_singular: Vr = t.add(flag("flag.singular", "cond(J3) > guard.condMax: damped inverse in use"));
         pub flag_zero_thrust: Vr = t.add(flag("flag.zeroThrust", "|f_d| < guard.thrustFloor: b3d held at the body z-axis"));
         pub flag_heading: Vr = t.add(flag("flag.heading", "The heading b1d is parallel to b3d"));
-        let rout = |n: &str, u: &str, desc: &str| Var::real(n).output().unit(u).describe(desc);
-        pub ref_ee_position: Vr = t.add_vector(rout("ref.ee.position", "m", "End-effector position reference x_ed, eq (28)"), &[0.0; 3]);
-        pub ref_ee_r: Vr = t.add_matrix(rout("ref.ee.R", "1", "End-effector orientation reference R_ed, eq (29)"), &I3);
-        pub ref_com_position: Vr = t.add_vector(rout("ref.com.position", "m", "CoM reference x_d, eq (33)"), &[0.0; 3]);
-        pub ref_yaw: Vr = t.add(rout("ref.yaw", "rad", "Heading reference phi4, eq (32)"));
+        let rout = |n: &str, u: &str, desc: &str| Var::real(n).output().unit(u).describe(desc).depends_on(&traj_inputs);
+        pub ref_ee_position: Vr = t.add_vector(rout("ref.ee.position", "m", "End-effector position reference in use: x_ed of eq (28), or traj.ee.position"), &[0.0; 3]);
+        pub ref_ee_r: Vr = t.add_matrix(rout("ref.ee.R", "1", "End-effector orientation reference in use: R_ed of eq (29), or traj.ee.R"), &I3);
+        pub ref_com_position: Vr = t.add_vector(rout("ref.com.position", "m", "CoM reference in use: x_d of eq (33), or traj.com.position"), &[0.0; 3]);
+        pub ref_yaw: Vr = t.add(rout("ref.yaw", "rad", "Heading reference in use: phi4 of eq (32), or traj.heading"));
         pub robust_torque_estimate: Vr = t.add_vector(out("robust.torqueEstimate", "N.m", "Observer estimate of the unmodelled base torque, body frame"), &[0.0; 3]);
         pub law_time: Vr = t.add(out("sampling.lawTime", "s", "Time of the state and reference the outputs were evaluated for"));
         pub horizon: Vr = t.add(out("sampling.predictionHorizon", "s", "How far the measured state was predicted (0: used as it is)"));

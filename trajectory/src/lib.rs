@@ -4,6 +4,7 @@
 //! - [`taylor`]: a sample carried forward by its own derivatives (the controller's prediction);
 //! (waypoint missions follow in their own modules).
 
+pub mod min_snap;
 pub mod paper;
 pub mod sample;
 pub mod taylor;

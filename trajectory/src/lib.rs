@@ -7,6 +7,7 @@
 pub mod min_snap;
 pub mod paper;
 pub mod sample;
+pub mod so3;
 pub mod taylor;
 
 pub use paper::ReferenceParams;

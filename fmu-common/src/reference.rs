@@ -202,3 +202,5 @@ impl ReferenceVrs {
         }
     }
 }
+
+crate::persist!(RefSample { x_ed, r_ed, w_ed, dw_ed, x_d, b1d, heading, q3 });

@@ -5,7 +5,7 @@
 
 use crate::order::OrderDetector;
 use crate::robust::RobustState;
-use crate::sampling::{Guards, Prediction, Sampling};
+use crate::sampling::{Guards, Prediction, Sampling, TimedReference};
 use crate::ControllerFmu;
 use fmi_export::{Reader, Values, Writer};
 use fmu_common::persist::Persist;
@@ -20,7 +20,21 @@ struct Saved {
 fmu_common::persist!(Saved { guards, robust, sampling });
 fmu_common::persist!(Guards { singular, zero_thrust, saturated });
 fmu_common::persist!(RobustState { applied, p0, integral, pending_rate, pending_command, estimate });
-fmu_common::persist!(Sampling { robust_time, predicted, residual, issued, evaluated_at, order, valid_seen, steps, start_time, holding });
+fmu_common::persist!(Sampling {
+    robust_time,
+    predicted,
+    residual,
+    issued,
+    evaluated_at,
+    order,
+    valid_seen,
+    steps,
+    start_time,
+    holding,
+    reference,
+    reference_before
+});
+fmu_common::persist!(TimedReference { time, sample });
 fmu_common::persist!(Prediction { time, x, dt, from_measured, residual, command, used });
 fmu_common::persist!(OrderDetector { rg, gg, samples, gauss_seidel });
 
@@ -38,6 +52,11 @@ impl ControllerFmu {
             let values = std::iter::once(c.thrust).chain(c.torque.iter().copied()).chain(c.tau.iter().copied());
             if let Some((k, x)) = values.enumerate().find(|(_, x)| !x.is_finite()) {
                 return Err(format!("the FMU state's issued command {k} is {x} (not finite)"));
+            }
+        }
+        for r in [sampling.reference, sampling.reference_before].iter().flatten() {
+            if !(r.time.is_finite() && r.sample.is_finite()) {
+                return Err(format!("the FMU state's reference of t = {} s is not finite", r.time));
             }
         }
         self.guards = guards;

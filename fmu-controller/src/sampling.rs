@@ -17,6 +17,11 @@ use trajectory::RefSample;
 /// inputs that are all zero.
 pub const HOLD_STEPS: i32 = 1;
 
+/// The two-point continuation of an external reference ([`RefSample::extrapolated`]) is
+/// used up to this many times the interval between the two samples; beyond, Taylor
+/// ([`RefSample::advanced`]).
+pub const MAX_EXTRAPOLATION_RATIO: f64 = 4.0;
+
 /// What evolves in time between evaluations, reset by [`ControllerFmu::restart`] (the
 /// FMU state saves it: `fmu_state.rs`).
 #[derive(Clone, Copy, Debug, Default)]
@@ -43,6 +48,17 @@ pub(crate) struct Sampling {
     pub(crate) steps: u64,
     pub(crate) start_time: f64,
     pub(crate) holding: bool,
+    /// `reference.external`: the reference of the latest inputs and of the inputs before
+    /// them, with their times (the prediction carries the latest on with both).
+    pub(crate) reference: Option<TimedReference>,
+    pub(crate) reference_before: Option<TimedReference>,
+}
+
+/// A reference from the inputs and the time the inputs were set.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TimedReference {
+    pub(crate) time: f64,
+    pub(crate) sample: RefSample,
 }
 
 /// Guards engaged at the last evaluation (a warning starts each episode); kept across a
@@ -275,22 +291,35 @@ impl ControllerFmu {
     /// ([`trajectory::RefSample::advanced`]: a prediction under a Jacobi master). During the
     /// start-up hold, inputs that are all zero are stood in for by their start values, of
     /// the start time. `None`: the paper's reference (27)–(33).
-    fn external_reference(&self, v: &Values, inputs_time: f64, t_law: f64) -> Result<Option<RefSample>, String> {
+    fn external_reference(&mut self, v: &Values, inputs_time: f64, t_law: f64) -> Result<Option<RefSample>, String> {
         let external = self.ctl.as_ref().is_some_and(|c| c.params.reference_external);
         if !external {
             return Ok(None);
         }
         let traj = &vrs().traj;
-        let (r, time) = if self.s.holding && traj.all_zero(v) {
+        if self.s.holding && traj.all_zero(v) {
             let start = Values::from_table(&Self::description().table);
-            (traj.read(&start).expect("the traj.* start values are a valid reference"), self.s.start_time)
-        } else {
-            let r = traj.read(v).map_err(|e| {
-                format!("{e} (reference.external = true: the reference comes from the traj.* inputs; connect them to a trajectory source)")
-            })?;
-            (r, inputs_time)
-        };
-        Ok(Some(r.advanced(t_law - time)))
+            let r = traj.read(&start).expect("the traj.* start values are a valid reference");
+            return Ok(Some(r.advanced(t_law - self.s.start_time)));
+        }
+        let r = traj.read(v).map_err(|e| {
+            format!("{e} (reference.external = true: the reference comes from the traj.* inputs; connect them to a trajectory source)")
+        })?;
+        // the history: a newer inputs' time moves the latest sample back
+        match self.s.reference {
+            Some(last) if last.time < inputs_time => self.s.reference_before = Some(last),
+            Some(last) if last.time > inputs_time => self.s.reference_before = None, // time went back: a reset
+            _ => {}
+        }
+        self.s.reference = Some(TimedReference { time: inputs_time, sample: r });
+        let h = t_law - inputs_time;
+        Ok(Some(match self.s.reference_before {
+            // through both samples when they bracket a comparable interval (Jacobi: one step)
+            Some(b) if h > 0.0 && h <= MAX_EXTRAPOLATION_RATIO * (inputs_time - b.time) => {
+                r.extrapolated(&b.sample, inputs_time - b.time, h)
+            }
+            _ => r.advanced(h),
+        }))
     }
 
     /// A fresh start (initialization mode, or its end): everything that evolves in time

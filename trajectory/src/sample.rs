@@ -24,6 +24,19 @@ pub struct RefSample {
     pub q3: [f64; 3],
 }
 
+impl RefSample {
+    /// Whether every number of the sample is finite.
+    pub fn is_finite(&self) -> bool {
+        let v = |x: &[V3]| x.iter().all(|a| a.iter().all(|c| c.is_finite()));
+        v(&self.x_ed)
+            && v(&self.x_d)
+            && v(&self.b1d)
+            && v(&[self.w_ed, self.dw_ed])
+            && self.r_ed.iter().all(|c| c.is_finite())
+            && self.heading.iter().chain(&self.q3).all(|c| c.is_finite())
+    }
+}
+
 /// `b1d = [cos φ, sin φ, 0]` and its first two derivatives from φ, φ̇, φ̈ (32).
 pub fn b1d_of_heading(h: &[f64; 3]) -> [V3; 3] {
     let (s, c) = h[0].sin_cos();

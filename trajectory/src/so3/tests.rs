@@ -104,22 +104,13 @@ fn continuous_at_knots_and_hits_every_waypoint() {
         let o = s.eval(times[i]);
         assert!((o.r - rotations[i]).norm() < 1e-12, "knot {i}: {}", (o.r - rotations[i]).norm());
         let (l, r) = s.chart().knot_limits(i);
-        let rest = [V3::zeros(); 5];
-        let side = |e: Option<[V3; 5]>| {
-            let e = e.unwrap_or(if i == 0 {
-                [chart_coordinates(&rotations)[0], V3::zeros(), V3::zeros(), V3::zeros(), V3::zeros()]
-            } else {
-                rest
-            });
-            e
-        };
         if i == 0 || i == n - 1 {
-            // the ends: at rest on the knot's side inside, as outside
+            // the ends: at rest on the inside, as outside
             let e = if i == 0 { r.unwrap() } else { l.unwrap() };
             assert!(e[1].norm() == 0.0 && e[2].norm() == 0.0);
             continue;
         }
-        let (l, r) = (side(l), side(r));
+        let (l, r) = (l.unwrap(), r.unwrap());
         let (ol, or) = (orientation_from_chart(s.base(), &[l[0], l[1], l[2]]), orientation_from_chart(s.base(), &[r[0], r[1], r[2]]));
         assert!((ol.r - or.r).norm() < 1e-12);
         assert!((ol.w - or.w).norm() <= 1e-9 * (1.0 + or.w.norm()), "knot {i}: ω {} vs {}", ol.w, or.w);

@@ -351,3 +351,39 @@ fn a_long_mission() {
         assert!((s.x_ed[0] - p.position).norm() < 1e-12 && (s.r_ed - rotation_of_quaternion(&p.quaternion)).norm() < 1e-12);
     }
 }
+
+/// The example table of docs/spec/trajectory.md builds: a 30° turn, a 3 s hold, the return.
+#[test]
+fn the_documented_example() {
+    let text = "# pick and place; lines starting with '#' and blank lines are skipped
+time, x,   y,    z,   qw,       qx,  qy,  qz,       q3,  heading
+0,    0.6, 0.0,  1.3, 1,        0,   0,   0,        0,   0
+3,    0.9, 0.3,  1.2, 0.965926, 0,   0,   0.258819, 0.4, 0.5
+6,    0.9, 0.3,  1.2, 0.965926, 0,   0,   0.258819, 0.4, 0.5
+9,    0.6, 0.0,  1.3, 1,        0,   0,   0,        0,   0
+";
+    let tr = WaypointTrajectory::from_csv(text, ReferenceParams::default().com_offset).unwrap();
+    let hold = tr.eval(4.5);
+    assert_eq!((hold.x_ed[1], hold.w_ed, hold.heading[1], hold.q3[1]), (V3::zeros(), V3::zeros(), 0.0, 0.0));
+    let angle = log(&hold.r_ed).norm().to_degrees();
+    assert!((angle - 30.0).abs() < 1e-4, "{angle}");
+}
+
+/// Absurd but finite tables give errors or missions, never a panic or a non-finite sample.
+#[test]
+fn extreme_tables_do_not_panic() {
+    let q = quat(V3::z(), 0.0);
+    let cases = [
+        vec![wp(0.0, [0.0; 3], q, 0.0, 0.0), wp(1e-300, [1.0, 0.0, 0.0], q, 0.0, 0.0), wp(2e-300, [0.0; 3], q, 0.0, 0.0)],
+        vec![wp(0.0, [0.0; 3], q, 0.0, 0.0), wp(1.0, [1e300, 0.0, 0.0], q, 0.0, 0.0), wp(2.0, [-1e300, 0.0, 0.0], q, 0.0, 0.0)],
+        vec![wp(-1e15, [0.0; 3], q, 0.0, 0.0), wp(1e15, [1.0, 0.0, 0.0], q, 0.0, 1e10)],
+    ];
+    for pts in cases {
+        if let Ok(tr) = WaypointTrajectory::new(&pts, V3::new(-0.3, 0.0, 0.6)) {
+            for t in [-1e300, -1.0, 0.0, 1e-300, 0.5, 1.0, 1e16, f64::INFINITY, f64::NAN] {
+                let s = tr.eval(t);
+                assert!(s.x_d.iter().chain(&s.x_ed).all(|v| v.iter().all(|x| x.is_finite())), "t {t}: {s:?}");
+            }
+        }
+    }
+}

@@ -73,6 +73,9 @@ class EngineResult:
     error: str = ""               # why it stopped early ("" when it ran to t_end)
     ref_params: dict = field(default_factory=dict)
     log: str = ""                 # the child process's output (isolated runs)
+    ref_kind: str = "paper"       # reference.source: "paper" (eq (28) with ref_params) or "trajectory"
+    ssp_path: str = ""            # the SSP run (its Trajectory FMU gives x_ed when ref_kind is "trajectory")
+    _x_ed: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def completed(self) -> bool:
@@ -84,7 +87,15 @@ class EngineResult:
 
     def ee_error(self) -> np.ndarray:
         """|ee.position - x_ed(t)| at every recorded point, m."""
-        return np.linalg.norm(self.ee - reference.x_ed(self.t, self.ref_params), axis=1)
+        if self.ref_kind == "paper":
+            x = reference.x_ed(self.t, self.ref_params)
+        else:
+            if self._x_ed is None or len(self._x_ed) != self.t.size:
+                with tempfile.TemporaryDirectory() as d, zipfile.ZipFile(self.ssp_path) as z:
+                    fmu = z.extract(ssp.read_system(self.ssp_path).components["trajectory"], d)
+                    self._x_ed = reference.trajectory_x_ed(fmu, self.ref_params, self.t)
+            x = self._x_ed
+        return np.linalg.norm(self.ee - x.reshape(-1, 3), axis=1)
 
     @property
     def ee_error_max_m(self) -> float:
@@ -132,14 +143,24 @@ class EngineResult:
                 "ee_error_max_m": num(self.ee_error_max_m), "wall_time_s": num(self.wall_time), "error": self.error or None}
 
 
-def reference_parameters(ssp_path) -> dict:
-    """The controller's `reference.*` parameters in the SSP: the start values of its FMU,
-    updated with the SSP's parameter bindings."""
-    overrides = {n: float(v) for n, (_, v) in ssp.parameter_sets(ssp_path).get("controller", {}).items()
-                 if n.startswith("reference.")}
+def reference_source(ssp_path) -> tuple[str, dict]:
+    """reference.source of the SSP's system: ("paper", the `reference.*` parameters of eq (28):
+    the start values of the FMU that computes it, updated with the SSP's parameter bindings),
+    or ("trajectory", the trajectory component's parameters)."""
+    system = ssp.read_system(ssp_path)
     with tempfile.TemporaryDirectory() as d, zipfile.ZipFile(ssp_path) as z:
-        fmu = z.extract(f"resources/{interface.CONTROLLER}.fmu", d)
-        return reference.parameters(fmu, overrides)
+        def md(role):
+            return interface.model_description(z.extract(system.components[role], Path(d) / role))
+
+        try:
+            return reference.source(system, md)
+        except KeyError as e:
+            raise ssp.SspError(f"{Path(ssp_path).name}: {str(e).strip(chr(34))}") from None
+
+
+def reference_parameters(ssp_path) -> dict:
+    """The parameters of reference_source."""
+    return reference_source(ssp_path)[1]
 
 
 def _result(engine, t, values, t_end, wall, error, ssp_path):
@@ -154,7 +175,8 @@ def _result(engine, t, values, t_end, wall, error, ssp_path):
     q = np.column_stack([col(("plant", x)) for x in Q]) if n else np.zeros((0, 7))
     thrust_sig = ("controller", THRUST) if ("controller", THRUST) in values else ("plant", "applied." + THRUST)
     thrust = col(thrust_sig) if n else np.zeros(0)
-    return EngineResult(engine, t, ee, q, thrust, float(t_end), wall, error, reference_parameters(ssp_path))
+    kind, params = reference_source(ssp_path)
+    return EngineResult(engine, t, ee, q, thrust, float(t_end), wall, error, params, ref_kind=kind, ssp_path=str(ssp_path))
 
 
 def experiment(ssp_path, step=None, t_end=None) -> tuple[float, float]:
@@ -405,8 +427,9 @@ def _run_isolated(engine, ssp_path, step, t_end, timeout):
                if "status=error" in ln or "status=fatal" in ln or ln.startswith(("[ERROR]", "[FATAL]"))]
         if fmu and fmu[0] not in error:
             error += f" | FMU: {fmu[0]}"
+    kind, params = reference_source(ssp_path)
     res = EngineResult(engine, z["t"], z["ee"], z["q"], z["thrust"], float(t_end), meta["wall_time"], error,
-                       reference_parameters(ssp_path), log)
+                       params, log, ref_kind=kind, ssp_path=str(ssp_path))
     return res
 
 

@@ -2,7 +2,8 @@
 
 The plant's outputs and the controller's inputs carry the same names (the measured state), the
 controller's outputs the plant's input names (the commands), and the wrench source's outputs
-the plant's wrench input names: `connections` derives the system from that, for any number of
+the plant's wrench input names, the trajectory source's outputs the controller's reference
+inputs (`traj.*`): `connections` derives the system from that, for any number of
 components, for the SSP writer (ssp.py); the co-simulation master (cosim.py) and the engines
 then take the connections from the SSD. `array` gives the elements of a structured variable
 (`q[1]`..`q[7]`, `base.R[1,1]`..) by its base name, so that callers name vectors, not their
@@ -21,8 +22,10 @@ SSP_DIR = ROOT / "target" / "ssp"
 PLANT = "AerialManipulatorPlant"
 CONTROLLER = "AerialManipulatorController"
 WRENCH = "WrenchSource"
-# the components of every scenario's system: SSD component name -> model identifier (FMU)
-COMPONENTS = {"plant": PLANT, "controller": CONTROLLER, "wrench": WRENCH}
+TRAJECTORY = "Trajectory"
+# the components of every scenario's system: SSD component name -> model identifier (FMU); the
+# controller flies the trajectory component's reference when its reference.external is true
+COMPONENTS = {"plant": PLANT, "controller": CONTROLLER, "trajectory": TRAJECTORY, "wrench": WRENCH}
 
 _ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\d+(?:,\d+)*)\]$")
 
@@ -85,8 +88,9 @@ def connections(variables: Mapping[str, Mapping]) -> list[tuple[str, str, str]]:
     """(start component, end component, variable name) for every Real output of one component
     that is a Real input of another under the same name. `variables`: component -> {name:
     variable} (model_variables); the order is that of the components, then of each start
-    component's modelDescription: for plant, controller, wrench first plant -> controller (the
-    state), then controller -> plant (the commands), then wrench -> plant (the wrenches).
+    component's modelDescription: for plant, controller, trajectory, wrench first plant ->
+    controller (the state), then controller -> plant (the commands), then trajectory ->
+    controller (the reference), then wrench -> plant (the wrenches).
     ValueError when an input would be fed by two components."""
     out = []
     fed = {}

@@ -461,11 +461,15 @@ def run_components(system, comps, scenario, ssp_name, progress, t_end, master, c
     limits = {"thrust": (float(lim[0]), float(lim[1])), "torque": [float(x) for x in lim[2:2 + nt]],
               "tau": [float(x) for x in lim[2 + nt:]]}
     data = np.full((n + 1, len(COLUMNS)), np.nan)
-    # the end-effector error is the plant's ee.position against the paper's reference (28),
-    # computed here independently of the controller (reference.py), with the SSD's reference.*
-    ref_params = reference.parameters(ctl.fmu.path, {k: v for k, v in system.parameters.get("controller", {}).items()
-                                                     if k.startswith("reference.")})
-    x_ed = reference.x_ed(times[:n + 1], ref_params)
+    # the end-effector error is the plant's ee.position against the reference, computed here
+    # independently of the controller (reference.py): the paper's (28) with the SSD's
+    # reference.*, or the trajectory component's run alone
+    try:
+        kind, ref_params = reference.source(system, lambda role: comps[role].fmu.md)
+    except KeyError as e:
+        raise HarnessError(str(e).strip('"')) from None
+    traj_fmu = comps["trajectory"].fmu.path if "trajectory" in comps else None
+    x_ed = reference.for_source(kind, ref_params, times[:n + 1], traj_fmu)
     s_ee = np.array([plant.out_names.index(x) for x in interface.array(plant.out_names, "ee.position")])
     c_law_time = ctl.out_names.index("sampling.lawTime")
     r.initial_exchange(t0)

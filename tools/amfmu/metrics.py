@@ -53,13 +53,17 @@ def ee_position(t, err, metrics: Metrics, t_end=None) -> dict:
     t, err = np.asarray(t, dtype=float), np.asarray(err, dtype=float)
     if t.size == 0:
         return {"ee_position_error_max_m": None, "ee_position_error_rms_m": None,
-                "ee_position_peak_heli_push_m": None, "ee_position_peak_ee_wrench_m": None}
+                "ee_position_peak_heli_push_m": None, "ee_position_peak_ee_wrench_m": None,
+                "ee_position_error_max_holds_m": None}
     m = window_mask(t, t[-1] if t_end is None else t_end, metrics)
+    holds = ~outside(t, metrics.holds) if metrics.holds else np.zeros(t.shape, dtype=bool)
     return {
         "ee_position_error_max_m": _max(err[m]),
         "ee_position_error_rms_m": float(np.sqrt(np.mean(err[m] ** 2))) if m.any() else None,
         "ee_position_peak_heli_push_m": _peak(err, t, metrics.peak_heli_push),
         "ee_position_peak_ee_wrench_m": _peak(err, t, metrics.peak_ee_wrench),
+        # the windows in which a mission holds a pose (None: none given)
+        "ee_position_error_max_holds_m": _max(err[holds]) if metrics.holds else None,
     }
 
 

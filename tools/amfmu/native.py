@@ -323,9 +323,15 @@ def run_ssp(path, scenario: Scenario, progress=None, t_end=None, master="feedthr
     work = scratch_dir("amfmu-native-")
     try:
         with zipfile.ZipFile(path) as z:
-            mds = {role: _archive_model_description(z, path.name, role, system.components[role], work)
-                   for role in ("plant", "controller")}
-        plan, layout = _plan(system, scenario, mds, t_end, clock, work, logged)
+            roles = [r for r in ("plant", "controller", "trajectory") if r in system.components]
+            mds = {role: _archive_model_description(z, path.name, role, system.components[role], work) for role in roles}
+            try:
+                ref_source = reference.source(system, mds.__getitem__)
+            except KeyError as e:
+                raise HarnessError(str(e).strip('"')) from None
+            if ref_source[0] == "trajectory":  # the Trajectory FMU run alone gives x_ed
+                ref_source += (z.extract(system.components["trajectory"], work / "x_ed"),)
+        plan, layout = _plan(system, scenario, mds, t_end, clock, work, logged, ref_source)
         (work / "plan.json").write_text(json.dumps(plan))
         # a server writes into its own folder, over the last run's files
         out = work / "out" if server is None else server.out_dir()
@@ -399,9 +405,10 @@ def _read_out(out: Path, logged: list[str]) -> tuple[dict, np.ndarray]:
     return r, full_t.T
 
 
-def _plan(system, sc, mds, t_end, clock, work, logged=cosim.COLUMNS) -> tuple[dict, dict]:
+def _plan(system, sc, mds, t_end, clock, work, logged, ref_source) -> tuple[dict, dict]:
     """The plan of a run (see the module's description) and what building the Result needs.
-    `mds`: the plant's and the controller's ModelDescription; `logged`: the columns."""
+    `mds`: the plant's and the controller's ModelDescription; `logged`: the columns;
+    `ref_source`: reference.source(...), with the Trajectory FMU's path when it gives x_ed."""
     pvars = [v.name for v in mds["plant"].modelVariables]
     cvars = [v.name for v in mds["controller"].modelVariables]
     files = {role: system.components[role].rsplit("/", 1)[-1] for role in mds}
@@ -434,10 +441,11 @@ def _plan(system, sc, mds, t_end, clock, work, logged=cosim.COLUMNS) -> tuple[di
             clock_files[name] = str(work / f"{name}.f64")
             np.ascontiguousarray(v, dtype="<f8").tofile(clock_files[name])
         times = times[:n + 1]
-    ref_params = reference.parameters(mds["controller"], {k: v for k, v in system.parameters.get("controller", {}).items()
-                                                           if k.startswith("reference.")})
     xfile = work / "x_ed.f64"
-    _x_ed(times, ref_params, (clock, t0, dt, n) if clock == "kh" else None).tofile(xfile)
+    if ref_source[0] == "paper":
+        _x_ed(times, ref_source[1], (clock, t0, dt, n) if clock == "kh" else None).tofile(xfile)
+    else:
+        np.ascontiguousarray(reference.trajectory_x_ed(ref_source[2], ref_source[1], times), dtype="<f8").tofile(xfile)
     plan = {
         "columns": [list(cosim.source(c)) for c in logged],
         "extra_reads": [[c, list(names)] for c, names in cosim.EXTRA_READS.items() if c in system.components],

@@ -7,7 +7,11 @@ controller FMU's Rust implementation (scenario.md, "Reference (27)-(33)"):
 
 The constants are the controller's `reference.*` parameters; their defaults are read from the
 start values in the controller FMU's modelDescription.xml, and any of them can be overridden
-by name (e.g. {"reference.center[3]": 1.5})."""
+by name (e.g. {"reference.center[3]": 1.5}).
+
+A run whose controller takes its reference from a Trajectory FMU (`reference.external`) is
+measured against that FMU's: eq (28) with its `reference.*` in `paper` mode, else the FMU's
+`traj.ee.position` from a run of it alone (`source`, `for_source`)."""
 from pathlib import Path
 
 import numpy as np
@@ -58,3 +62,51 @@ def x_ed(t, params=None) -> np.ndarray:
     x_a = aa * np.column_stack([sa, ca, ca])
     x = x_c + x_a
     return x[0] if scalar else x
+
+
+def source(system, model_description_of) -> tuple[str, dict]:
+    """Where the end-effector reference of an SSD's run comes from: ("paper", the `reference.*`
+    parameters of eq (28), for x_ed) when the controller flies its built-in reference, or flies
+    a Trajectory FMU's in `paper` mode (mode 1: the same names); ("trajectory", the trajectory
+    component's parameters) for any other mode (trajectory_x_ed). `model_description_of(role)`:
+    the fmpy ModelDescription of the component `role`."""
+    ctl = system.parameters.get("controller", {})
+    if not ctl.get("reference.external", False):
+        return "paper", parameters(model_description_of("controller"),
+                                   {k: v for k, v in ctl.items() if k.startswith("reference.") and k != "reference.external"})
+    if "trajectory" not in system.components:
+        raise KeyError("the controller has reference.external = true but the system has no component 'trajectory'")
+    tp = system.parameters.get("trajectory", {})
+    md = model_description_of("trajectory")
+    start = {v.name: v.start for v in md.modelVariables}
+    if int(tp.get("mode", start.get("mode", 1))) == 1:
+        return "paper", parameters(md, {k: v for k, v in tp.items() if k.startswith("reference.")})
+    return "trajectory", dict(tp)
+
+
+def trajectory_x_ed(fmu_path, params: dict, times) -> np.ndarray:
+    """The Trajectory FMU's `traj.ee.position` at the communication points `times` (from t = 0),
+    the FMU run alone with the parameters `params` (FMPy's FMU2Slave): shape (len(times), 3)."""
+    from .fmu import Fmu
+
+    times = np.asarray(times, dtype=float)
+    f = Fmu(fmu_path, "x_ed", params)
+    try:
+        pos = f.reals(f.array("traj.ee.position"))
+        out = np.empty((times.size, 3))
+        t = 0.0
+        for k, tk in enumerate(times):
+            if tk > t:
+                f.do_step(t, tk - t)
+                t = tk
+            out[k] = pos.get()
+        return out
+    finally:
+        f.close()
+
+
+def for_source(kind: str, params: dict, times, trajectory_fmu=None) -> np.ndarray:
+    """x_ed at `times` for a `source()`: eq (28), or the Trajectory FMU `trajectory_fmu` run alone."""
+    if kind == "paper":
+        return np.atleast_2d(x_ed(np.asarray(times, dtype=float), params))
+    return trajectory_x_ed(trajectory_fmu, params, times)

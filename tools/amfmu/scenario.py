@@ -15,6 +15,15 @@ What the tables become there:
   as it has, 8), in their order: `window{k}.target` (1 base, 2 ee), `.start`, `.stop`,
   `.force[1..3]`, `.moment[1..3]`; active while t_start <= t < t_stop, t the communication
   point at which the plant's step starts;
+- `reference` ("builtin", the default, or "trajectory"): what the controller flies: its
+  built-in reference (27)-(33) with the `[controller]` table's `reference.*`, or the outputs of
+  the component `trajectory` (Trajectory.fmu): the controller's `reference.external` = true;
+- `[trajectory]`: parameter bindings of the component `trajectory` (its `mode`, `reference.*`,
+  `waypoints.file`, ...); in `paper` mode (1, its default) it takes the `[controller]` table's
+  `reference.*` that `[trajectory]` does not set, so that both fly the same reference;
+- `[[waypoint]]` (`time` s, `position` 3 numbers m, `quaternion` w, x, y, z, `q3` rad, `heading`
+  rad, world frame): the waypoints of a mission, the trajectory's `waypoint{k}.*` slots in their
+  order with `mode` = 2 and `waypoints.count`; they imply `reference = "trajectory"`;
 - `[lag]` (`time_constant` T in s, `channels`: command names, e.g. "thrust", "torque[1]"):
   the first-order actuator lag T dy/dt = u - y on those commands, started at the first one:
   the plant's own parameters `lag.<channel>` = T (the lag integrated in the plant's RK4,
@@ -53,6 +62,17 @@ class Lag:
 
 Window = tuple[float, float]
 
+REFERENCES = ("builtin", "trajectory")
+
+
+@dataclass
+class Waypoint:
+    time: float
+    position: list
+    quaternion: list = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])  # w, x, y, z
+    q3: float = 0.0
+    heading: float = 0.0
+
 
 @dataclass
 class Metrics:
@@ -64,20 +84,23 @@ class Metrics:
     - `exclude` (default none): the disturbance windows, closed intervals [a, b], left out of
       those errors and of `saturated_fraction_after_1s_outside_windows`;
     - `peak_heli_push`, `peak_ee_wrench` (default none: the metric is null): the windows of
-      `ee_position_peak_heli_push_m` and `ee_position_peak_ee_wrench_m`.
+      `ee_position_peak_heli_push_m` and `ee_position_peak_ee_wrench_m`;
+    - `holds` (default none: the metric is null): the windows in which a mission holds a pose,
+      over which `ee_position_error_max_holds_m` is taken.
     """
 
     start: float = 2.0
     exclude: list[Window] = field(default_factory=list)
     peak_heli_push: Window | None = None
     peak_ee_wrench: Window | None = None
+    holds: list[Window] = field(default_factory=list)
 
     @classmethod
     def from_table(cls, d: dict, where: str = "[metrics]") -> "Metrics":
-        unknown = set(d) - {"from", "exclude", "peak_heli_push", "peak_ee_wrench"}
+        unknown = set(d) - {"from", "exclude", "peak_heli_push", "peak_ee_wrench", "holds"}
         if unknown:
             raise HarnessError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} "
-                               "(known: from, exclude, peak_heli_push, peak_ee_wrench)")
+                               "(known: from, exclude, peak_heli_push, peak_ee_wrench, holds)")
 
         def number(x):
             return isinstance(x, int | float) and not isinstance(x, bool)
@@ -90,11 +113,14 @@ class Metrics:
         start = d.get("from", cls.start)
         if not number(start):
             raise HarnessError(f"{where}: from must be a number (s), not {start!r}")
-        exclude = d.get("exclude", [])
-        if not isinstance(exclude, list):
-            raise HarnessError(f"{where}: exclude must be a list of windows [start, stop], not {exclude!r}")
+        lists = {}
+        for key in ("exclude", "holds"):
+            ws = d.get(key, [])
+            if not isinstance(ws, list):
+                raise HarnessError(f"{where}: {key} must be a list of windows [start, stop], not {ws!r}")
+            lists[key] = [window(w, key) for w in ws]
         peaks = {k: window(d[k], k) if k in d else None for k in ("peak_heli_push", "peak_ee_wrench")}
-        return cls(start=float(start), exclude=[window(w, "exclude") for w in exclude], **peaks)
+        return cls(start=float(start), **lists, **peaks)
 
 
 @dataclass
@@ -111,6 +137,9 @@ class Scenario:
     metrics: Metrics = field(default_factory=Metrics)
     report_only: bool = False
     path: Path | None = None
+    reference: str = "builtin"
+    trajectory: dict = field(default_factory=dict)
+    waypoints: list = field(default_factory=list)
 
 
 # the paper's cases first, then the robustified one, then anything else alphabetically
@@ -152,6 +181,21 @@ def _lag(d: dict, where: str) -> Lag:
     return lag
 
 
+def _waypoint(w: dict, where: str) -> Waypoint:
+    try:
+        wp = Waypoint(**w)
+    except TypeError as e:
+        raise HarnessError(f"{where}: [[waypoint]] {e} (keys: time, position, quaternion, q3, heading)") from None
+    for key, n in (("position", 3), ("quaternion", 4)):
+        v = getattr(wp, key)
+        if not (isinstance(v, list) and len(v) == n and all(map(_number, v))):
+            raise HarnessError(f"{where}: [[waypoint]] at time {wp.time!r}: {key} must be {n} numbers, not {v!r}")
+    for key in ("time", "q3", "heading"):
+        if not _number(getattr(wp, key)):
+            raise HarnessError(f"{where}: [[waypoint]] {key} must be a number, not {getattr(wp, key)!r}")
+    return wp
+
+
 def read_toml(name_or_path, folder: Path, what: str, names, error=HarnessError) -> tuple[dict, Path]:
     """The TOML file `folder/<name>.toml` (a bare name) or the path `name_or_path`, parsed:
     `error` naming it as a `what` and listing `names` when there is no such file, or naming
@@ -173,9 +217,16 @@ def load(name_or_path) -> Scenario:
         wrenches = [_wrench(w, p.name) for w in d.get("wrench", [])]
         lag = _lag(d["lag"], p.name) if "lag" in d else None
         metrics = Metrics.from_table(d.get("metrics", {}), f"{p.name} [metrics]")
+        waypoints = [_waypoint(w, p.name) for w in d.get("waypoint", [])]
+        ref = d.get("reference", "trajectory" if waypoints else "builtin")
+        if ref not in REFERENCES:
+            raise HarnessError(f"{p.name}: reference must be 'builtin' or 'trajectory', not {ref!r}")
+        if waypoints and ref != "trajectory":
+            raise HarnessError(f"{p.name}: [[waypoint]] entries need reference = 'trajectory' (the controller flies them)")
         return Scenario(name=d["name"], description=d.get("description", ""), t_end=float(d["t_end"]), dt=float(d["dt"]),
                         wrenches=wrenches, lag=lag, plant=d.get("plant", {}), controller=d.get("controller", {}),
-                        checks=d.get("checks", {}), metrics=metrics, report_only=bool(d.get("report_only", False)), path=p)
+                        checks=d.get("checks", {}), metrics=metrics, report_only=bool(d.get("report_only", False)), path=p,
+                        reference=ref, trajectory=d.get("trajectory", {}), waypoints=waypoints)
     except (KeyError, TypeError) as e:
         raise HarnessError(f"{p.name}: malformed scenario ({e})") from None
 

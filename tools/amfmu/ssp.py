@@ -1,11 +1,12 @@
 """A scenario as an SSP 1.0 archive, the system that the harness (cosim.py) and third-party
 engines (engines.py) run: `SystemStructure.ssd` plus the FMUs under `resources/`, components
-`plant`, `controller` and `wrench` (interface.COMPONENTS), connected by variable name.
+`plant`, `controller`, `trajectory` and `wrench` (interface.COMPONENTS), connected by variable name.
 
 Writing (write_scenario, scenario_ssp; `amfmu ssp`, target/ssp/<scenario>.ssp): the
 connections are derived from the modelDescriptions, never from value references, by
 interface.connections: every Real output of one component that is a Real input of another
-under the same name (plant state -> controller, commands -> plant, wrenches -> plant). Every
+under the same name (plant state -> controller, commands -> plant, the trajectory source's
+reference -> controller, wrenches -> plant). Every
 scenario parameter becomes an inline SSV parameter set of its component (a ParameterBinding),
 checked against the modelDescriptions first (libcosim only logs a warning for an unknown
 name): the `[plant]` and `[controller]` tables, the `[[wrench]]` entries as the wrench
@@ -264,7 +265,41 @@ def scenario_parameters(sc, variables) -> dict[str, dict]:
             windows[f"{p}force[{j + 1}]"] = float(w.force[j])
         for j in range(3):
             windows[f"{p}moment[{j + 1}]"] = float(w.moment[j])
-    return {"plant": plant, "controller": dict(sc.controller), "wrench": windows}
+    controller, trajectory = dict(sc.controller), dict(sc.trajectory)
+    if sc.reference == "trajectory":
+        if "reference.external" in controller:
+            raise SspError(f"{sc.name}: reference = 'trajectory' sets the controller's reference.external: leave it out of [controller]")
+        controller["reference.external"] = True
+    if sc.waypoints:
+        trajectory.update(waypoint_parameters(sc, variables["trajectory"]))
+    mode = trajectory.get("mode", variables["trajectory"]["mode"].start if "mode" in variables["trajectory"] else 1)
+    if int(mode) == 1:  # paper mode: the controller's reference.* constants, unless set here
+        for k, v in sc.controller.items():
+            if k.startswith("reference.") and k != "reference.external":
+                trajectory.setdefault(k, v)
+    return {"plant": plant, "controller": controller, "trajectory": trajectory, "wrench": windows}
+
+
+def waypoint_parameters(sc, trajectory_variables) -> dict:
+    """The trajectory component's parameters of a scenario's [[waypoint]] entries: `mode` 2,
+    `waypoints.count`, `waypoint{k}.*` in their order."""
+    n = 0
+    while f"waypoint{n + 1}.time" in trajectory_variables:
+        n += 1
+    if len(sc.waypoints) > n:
+        raise SspError(f"{sc.name}: {len(sc.waypoints)} [[waypoint]] entries, but {COMPONENTS['trajectory']}.fmu has {n} "
+                       f"waypoint slots: give a longer mission as a CSV file ([trajectory] waypoints.file)")
+    out = {"mode": 2, "waypoints.count": len(sc.waypoints)}
+    for k, w in enumerate(sc.waypoints, start=1):
+        p = f"waypoint{k}."
+        out[p + "time"] = float(w.time)
+        for j in range(3):
+            out[f"{p}position[{j + 1}]"] = float(w.position[j])
+        for j in range(4):
+            out[f"{p}quaternion[{j + 1}]"] = float(w.quaternion[j])
+        out[p + "q3"] = float(w.q3)
+        out[p + "heading"] = float(w.heading)
+    return out
 
 
 def _scenario_ssd(sc, fmu_dir):

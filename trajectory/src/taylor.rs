@@ -91,7 +91,7 @@ fn hermite_at(prev: &[f64], cur: &[f64], tau: f64, h: f64, k: usize) -> f64 {
         fact[j] = fact[j - 1] * j as f64;
     }
     let falling = |j: usize, k: usize| fact[j] / fact[j - k];
-    let sign = |e: usize| if e % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = |e: usize| if e.is_multiple_of(2) { 1.0 } else { -1.0 };
     // the coefficients in u: c_j = x^(j)(0) tau^j / j! for j < n, the others from the
     // conditions at u = −1: Σ_j c_j j!/(j−i)! (−1)^(j−i) = prev_i tau^i
     let mut c = [0.0; 2 * MAX_CHAIN];

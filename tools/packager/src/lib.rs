@@ -29,6 +29,7 @@ pub const FMUS: &[FmuSpec] = &[
     FmuSpec { package: "fmu-plant", model_identifier: "AerialManipulatorPlant", resources: Some("resources") },
     FmuSpec { package: "fmu-controller", model_identifier: "AerialManipulatorController", resources: Some("resources") },
     FmuSpec { package: "fmu-wrench", model_identifier: "WrenchSource", resources: None },
+    FmuSpec { package: "fmu-trajectory", model_identifier: "Trajectory", resources: Some("fmu-trajectory/resources") },
     FmuSpec { package: "lag-fmu", model_identifier: "FirstOrderLag", resources: None },
 ];
 

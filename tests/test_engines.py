@@ -90,31 +90,47 @@ def test_every_scenario_ssp_validates_and_holds_the_scenario(name, ssp_dir, fmu_
     system = ssp.read_system(path)
     assert system.step == sc.dt and system.stop_time == sc.t_end
     comps = {c.get("name"): c for c in root.iterfind("ssd:System/ssd:Elements/ssd:Component", ssp.NS)}
-    assert set(comps) == {"plant", "controller", "wrench"}
+    assert set(comps) == {"plant", "controller", "trajectory", "wrench"}
     kinds = {(c, con.get("name")): con.get("kind")
              for c, e in comps.items() for con in e.iterfind("ssd:Connectors/ssd:Connector", ssp.NS)}
     assert all(e.find(f"ssd:Connectors/ssd:Connector[@name='{n}']/ssc:Real", ssp.NS) is not None
                for e in comps.values() for n in [k[1] for k in kinds if k[0] == e.get("name")])
     conns = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
              for c in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", ssp.NS)}
-    # the system by name, from the modelDescriptions: the plant feeds every controller input,
-    # the controller's outputs that are plant inputs are the commands, and the wrench source
-    # feeds every other plant input
+    # the system by name, from the modelDescriptions: the plant feeds the controller's state
+    # inputs, the trajectory source its reference inputs, the controller's outputs that are
+    # plant inputs are the commands, and the wrench source feeds every other plant input
     md = {c: interface.model_variables(fmu_dir / f"{m}.fmu") for c, m in interface.COMPONENTS.items()}
     inputs = {c: {n for n, v in vs.items() if v.causality == "input"} for c, vs in md.items()}
     outputs = {c: {n for n, v in vs.items() if v.causality == "output" and v.type == "Real"} for c, vs in md.items()}
-    state, commands = inputs["controller"], outputs["controller"] & inputs["plant"]
+    state, commands = inputs["controller"] & outputs["plant"], outputs["controller"] & inputs["plant"]
+    traj = inputs["controller"] & outputs["trajectory"]
     wrenches = outputs["wrench"]
-    assert state <= outputs["plant"] and len(state) == 32 and len(commands) == 11 and "thrust" in commands
+    assert state | traj == inputs["controller"] and not state & traj
+    assert len(state) == 32 and len(commands) == 11 and "thrust" in commands
+    assert traj == outputs["trajectory"] and len(traj) == 45 and not inputs["trajectory"]
     assert wrenches == inputs["plant"] - commands and len(wrenches) == 12 and not inputs["wrench"]
     expected = ({("plant", n, "controller", n) for n in state} | {("controller", n, "plant", n) for n in commands}
-                | {("wrench", n, "plant", n) for n in wrenches})
+                | {("trajectory", n, "controller", n) for n in traj} | {("wrench", n, "plant", n) for n in wrenches})
     assert conns == expected
     for a, n, b, _ in expected:
         assert kinds[(a, n)] == "output" and kinds[(b, n)] == "input"
     # every scenario parameter as a binding: the tables, the windows, the lag in the plant
     sets = system.parameters
-    assert sets.get("controller", {}) == {k: (float(v) if not isinstance(v, bool) else v) for k, v in sc.controller.items()}
+    controller = {k: (float(v) if not isinstance(v, bool) else v) for k, v in sc.controller.items()}
+    if sc.reference == "trajectory":
+        controller["reference.external"] = True
+    assert sets.get("controller", {}) == controller
+    trajectory = sets.get("trajectory", {})
+    assert {k: v for k, v in trajectory.items() if not k.startswith(("waypoint", "mode"))} == \
+        {k: float(v) for k, v in sc.trajectory.items()}
+    if sc.waypoints:
+        assert trajectory["mode"] == 2 and trajectory["waypoints.count"] == len(sc.waypoints)
+        for k, w in enumerate(sc.waypoints, start=1):
+            assert trajectory[f"waypoint{k}.time"] == w.time
+            assert [trajectory[f"waypoint{k}.position[{j}]"] for j in (1, 2, 3)] == w.position
+            assert [trajectory[f"waypoint{k}.quaternion[{j}]"] for j in (1, 2, 3, 4)] == w.quaternion
+            assert (trajectory[f"waypoint{k}.q3"], trajectory[f"waypoint{k}.heading"]) == (w.q3, w.heading)
     plant = {k: v for k, v in sets.get("plant", {}).items() if not k.startswith("lag.")}
     assert plant == sc.plant
     lag = {k: v for k, v in sets.get("plant", {}).items() if k.startswith("lag.")}

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amfmu import browser, cosim, replay, results, scenario
+from amfmu import browser, cosim, interface, replay, results, scenario
 from conftest import build_fmu
 
 T_RUN = 6.0  # s
@@ -34,8 +34,8 @@ def run_dir(tmp_path_factory) -> Path:
     if missing:
         pytest.skip(f"the harness's time series has no {replay._ranges(missing)} yet (cosim.COLUMNS): "
                     "nothing to replay; set AMFMU_REPLAY_RUN_DIR to a run directory that has them")
-    build_fmu("AerialManipulatorPlant")
-    build_fmu("AerialManipulatorController")
+    for model in interface.COMPONENTS.values():
+        build_fmu(model)
     out = tmp_path_factory.mktemp("runs")
     results.run_one(scenario.load("disturbances"), out, cosim.FMU_DIR, make_plots=False, t_end=T_RUN)
     return out / "disturbances"
@@ -198,12 +198,30 @@ def test_the_replay_in_headless_chromium(run_dir, series, tmp_path):
     assert blue[view].sum() > 2000 and green[view].sum() > 200
 
 
+def test_a_missions_page_shows_its_waypoints(tmp_path):
+    """The waypoints of a mission (the scenario's [[waypoint]] entries) are in the page, where
+    the commanded path (ee_ref, from the Trajectory FMU) passes them."""
+    sc = scenario.load("waypoints")
+    results.run_one(sc, tmp_path, cosim.FMU_DIR, make_plots=False, t_end=2.5)
+    page = replay.write(tmp_path / "waypoints", tmp_path / "replay.html")
+    d = json.loads(re.search(r'<script type="application/json" id="replay-data">(.*?)</script>', page.read_text(encoding="utf-8"),
+                             re.S).group(1))
+    assert [w["t"] for w in d["waypoints"]] == [w.time for w in sc.waypoints]
+    origin = np.array(d["origin"])
+    for w, shown in zip(sc.waypoints, d["waypoints"]):
+        assert np.allclose(np.array(shown["p"]) + origin, w.position, atol=1e-12)
+    # the reference path at t = 0 is the first waypoint (frames relative to the origin)
+    ee_ref = np.frombuffer(replay.base64.b64decode(d["frames"]["ee_ref"]), dtype=np.float32).reshape(-1, 3)
+    assert np.allclose(ee_ref[0] + origin, sc.waypoints[0].position, atol=1e-6)
+    assert "waypoints of the mission (Trajectory FMU)" in [label for _, label in d["legend"]]
+
+
 def test_every_scenario_replay_opens_and_plays(tmp_path):
     """Each scenario's page (a 1.5 s run: the disturbed one flips the helicopter within it),
     opened from its file alone, gets ready without a console error or a request beyond the
     file, and plays."""
-    build_fmu("AerialManipulatorPlant")
-    build_fmu("AerialManipulatorController")
+    for model in interface.COMPONENTS.values():
+        build_fmu(model)
     pages = []
     for name in scenario.available():
         results.run_one(scenario.load(name), tmp_path, cosim.FMU_DIR, make_plots=False, t_end=1.5)

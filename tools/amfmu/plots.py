@@ -28,9 +28,12 @@ def figures(res, out_dir):
     paths = []
     # Fig. 3: end-effector position per axis and its error
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    wps = res.scenario.waypoints
     for k, ax in enumerate(axes[:3]):
         ax.plot(t, res.col(f"ee_ref[{k+1}]"), "k--", lw=1, label="reference")
         ax.plot(t, res.col(f"ee[{k+1}]"), lw=1.2, label="end-effector")
+        if wps:  # a mission's commanded poses (the Trajectory FMU joins them)
+            ax.plot([w.time for w in wps], [w.position[k] for w in wps], "D", color="tab:pink", ms=4, label="waypoints")
         ax.set_ylabel(f"{'xyz'[k]} [m]")
         _shade(ax, res)
     axes[0].legend(loc="upper right", fontsize=8)

@@ -78,6 +78,7 @@ COLOURS = {
     "limit": "#d62728",
     "ee_path": "#17a2b8",
     "ee_ref": "#222222",
+    "waypoint": "#d63384",
     "com": "#9467bd",
     "plot": "#1f77b4",
 }
@@ -263,6 +264,7 @@ def replay_data(run_dir: Path, fps: float = FPS, urdf: Path = URDF, summary: dic
     summary = summary or {}
     name = summary.get("scenario") or run_dir.name
     description = _description(name)
+    waypoints = _waypoints(name)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     sub = [description] if description else []
     shown = 1.0 / (stride * dt) if dt > 0 else 0.0
@@ -277,6 +279,8 @@ def replay_data(run_dir: Path, fps: float = FPS, urdf: Path = URDF, summary: dic
               (COLOURS["limit"], "joint outside its URDF limits"),
               (COLOURS["ee_path"], "end-effector path"), (COLOURS["ee_ref"], "reference (dashed)"),
               (COLOURS["com"], "CoM" + ("" if ref_missing else " (wire: its reference)"))]
+    if waypoints:
+        legend.append((COLOURS["waypoint"], "waypoints of the mission (Trajectory FMU)"))
     for w in wrenches:
         legend.append((w["color"], f"{w['label']}: force {FORCE_SCALE * 1e3:g} mm/N"
                        + (f", moment (two heads) {MOMENT_SCALE * 1e3:g} mm/(N m)" if w["moment"] else "")))
@@ -297,6 +301,8 @@ def replay_data(run_dir: Path, fps: float = FPS, urdf: Path = URDF, summary: dic
                    "com_ref": None if ref_missing else _b64(cols(vec("com_ref", 3))[rows] - origin, np.float32),
                    "q": _b64(q[rows], np.float32), "limit_mask": _b64(mask, np.uint8)},
         "wrenches": wrenches,
+        # the mission's waypoints (scenario [[waypoint]]): positions relative to the origin, times
+        "waypoints": [{"t": float(w.time), "p": (np.asarray(w.position, dtype=float) - origin).tolist()} for w in waypoints],
         "force_scale": FORCE_SCALE,
         "camera_offset": list(CAMERA_OFFSET),
         "moment_scale": MOMENT_SCALE,
@@ -304,6 +310,16 @@ def replay_data(run_dir: Path, fps: float = FPS, urdf: Path = URDF, summary: dic
         "colours": COLOURS,
         "legend": legend,
     }
+
+
+def _waypoints(name: str) -> list:
+    """The [[waypoint]] entries of the scenario `name` ([] for none, or a run of a scenario that is gone)."""
+    try:
+        from . import scenario
+
+        return scenario.load(name).waypoints
+    except Exception:
+        return []
 
 
 def _description(name: str) -> str:

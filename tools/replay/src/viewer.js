@@ -199,6 +199,13 @@
   comRefBall.visible = !!COM_REF;
   const eeRefBall = new THREE.Mesh(new THREE.SphereGeometry(0.018, 16, 8), new THREE.MeshBasicMaterial({ color: COLOURS.ee_ref }));
   world.add(eeRefBall);
+  // the mission's waypoints (a source's commanded poses), as small cubes on the reference path
+  const waypointMarks = (D.waypoints || []).map((w) => {
+    const m = new THREE.Mesh(new THREE.BoxGeometry(0.04, 0.04, 0.04), new THREE.MeshBasicMaterial({ color: COLOURS.waypoint }));
+    m.position.set(w.p[0], w.p[1], w.p[2]);
+    world.add(m);
+    return m;
+  });
 
   // a thick arrow along +y: shaft and one or two heads (two: a moment, right-hand rule)
   function arrow(color, heads) {

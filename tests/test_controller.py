@@ -33,7 +33,9 @@ def test_commands_depend_directly_on_the_measured_state(controller_fmu):
     deps = {int(u.get("index")): u.get("dependencies") for u in root.find("ModelStructure/Outputs")}
     assert set(map(int, deps[index["thrust"]].split())) == inputs
     assert set(map(int, deps[index["tau[7]"]].split())) == inputs
-    assert deps[index["ref.ee.position[1]"]] == ""  # a function of time only
+    # the reference in use: a function of time, or of the traj.* inputs (reference.external)
+    traj = {index[v.get("name")] for v in variables if v.get("causality") == "input" and v.get("name").startswith("traj.")}
+    assert len(traj) == 45 and set(map(int, deps[index["ref.ee.position[1]"]].split())) == traj
 
 
 def test_outputs_follow_inputs_at_the_same_time(fmu):

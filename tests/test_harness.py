@@ -273,16 +273,20 @@ def test_interface_arrays_are_named_by_their_base():
 
 def test_the_connection_comes_from_the_model_descriptions(fmu_dir):
     md = {c: interface.model_variables(fmu_dir / f"{m}.fmu") for c, m in interface.COMPONENTS.items()}
-    plant, ctl, wrench = md["plant"], md["controller"], md["wrench"]
+    plant, ctl, wrench, traj = md["plant"], md["controller"], md["wrench"], md["trajectory"]
     conns = interface.connections(md)
     state, commands = interface.connected(conns, "plant"), interface.connected(conns, "controller")
-    assert state == [n for n, v in ctl.items() if v.causality == "input"]  # every controller input is fed
+    reference = interface.connected(conns, "trajectory")
+    # every controller input is fed: the state by the plant, the reference by the trajectory source
+    assert state + reference == [n for n, v in ctl.items() if v.causality == "input"]
+    assert len(reference) == 45 and reference == [n for n, v in traj.items() if v.causality == "output" and v.type == "Real"]
     assert commands[0] == "thrust" and all(plant[n].causality == "input" for n in commands)
     # the wrench source feeds every other plant input, by name
     wrenches = interface.connected(conns, "wrench")
     assert wrenches == [n for n, v in wrench.items() if v.causality == "output" and v.type == "Real"]
     assert set(wrenches) == {n for n, v in plant.items() if v.causality == "input"} - set(commands)
-    assert {(a, b) for a, b, _ in conns} == {("plant", "controller"), ("controller", "plant"), ("wrench", "plant")}
+    assert {(a, b) for a, b, _ in conns} == {("plant", "controller"), ("controller", "plant"), ("trajectory", "controller"),
+                                             ("wrench", "plant")}
     # an input fed twice is refused
     with pytest.raises(ValueError, match="fed by both"):
         interface.connections({"plant": plant, "a": wrench, "b": wrench})

@@ -230,3 +230,25 @@ def test_more_waypoints_than_slots_is_a_clear_error(fmu_dir):
     sc = dataclasses.replace(sc, waypoints=[dataclasses.replace(sc.waypoints[0], time=float(k)) for k in range(17)])
     with pytest.raises(ssp.SspError, match="17 \\[\\[waypoint\\]\\] entries.*16 waypoint slots.*waypoints.file"):
         ssp.write_scenario(sc, fmu_dir / "unused.ssp", fmu_dir)
+
+
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+def test_nominal_through_the_trajectory_fmu_in_engines(fmu_dir, engine, tmp_path):
+    """libcosim and ecos (Jacobi masters) fly the nominal scenario through Trajectory.fmu as
+    with the built-in reference: the harness's jacobi numbers (the same scheme)."""
+    sc = scenario.load("nominal")
+    paths = {kind: ssp.write_scenario(s, tmp_path / f"{kind}.ssp", fmu_dir)
+             for kind, s in (("builtin", sc), ("trajectory", _through_trajectory(sc)))}
+    runs = {}
+    for kind, path in paths.items():
+        try:
+            runs[kind] = engines.run(engine, path, isolated=True)
+        except engines.EngineUnavailable as e:
+            pytest.fail(f"{engine} is not available: {e}", pytrace=False)
+        assert runs[kind].completed, (kind, runs[kind].error)
+    assert runs["trajectory"].ref_kind == "paper"  # x_ed from the trajectory's reference.*
+    t = runs["builtin"].t
+    d = np.max(np.abs(runs["builtin"].ee - runs["trajectory"].ee), axis=1)
+    settled = t >= SETTLED
+    print(f"{engine}: max |EE(trajectory FMU) - EE(built-in)| = {d.max():.3e} m, after {SETTLED} s {d[settled].max():.3e} m")
+    assert d.max() <= TOL_STARTUP and d[settled].max() <= TOL

@@ -62,6 +62,24 @@ impl PaperVrs {
     }
 }
 
+/// The pose of the paper's reference (27)–(33) at t = 0 (default constants), held: every
+/// derivative zero (a consistent reference: a constant pose).
+pub fn hold_start() -> RefSample {
+    let r = ReferenceParams::default().eval(0.0);
+    let z = trajectory::V3::zeros();
+    let heading = [r.heading[0], 0.0, 0.0];
+    RefSample {
+        x_ed: [r.x_ed[0], z, z],
+        r_ed: r.r_ed,
+        w_ed: z,
+        dw_ed: z,
+        x_d: [r.x_d[0], z, z, z, z],
+        b1d: b1d_of_heading(&heading),
+        heading,
+        q3: [r.q3[0], 0.0, 0.0],
+    }
+}
+
 /// Value references of the reference block (the first of each vector or matrix).
 #[derive(Clone, Debug)]
 pub struct ReferenceVrs {
@@ -82,10 +100,10 @@ pub struct ReferenceVrs {
 pub const REFERENCE_REALS: usize = 45;
 
 impl ReferenceVrs {
-    /// Declares the 45 variables; as inputs their start values are the paper's reference
-    /// (27)–(33) at t = 0 with its default constants.
+    /// Declares the 45 variables; as inputs their start values are [`hold_start`]: a
+    /// controller whose inputs are not connected holds that pose.
     pub fn add(t: &mut Table, side: Side) -> ReferenceVrs {
-        let r0 = ReferenceParams::default().eval(0.0);
+        let r0 = hold_start();
         let var = |n: &str, u: &str, d: &str| {
             let v = Var::real(n).unit(u).describe(d);
             match side {

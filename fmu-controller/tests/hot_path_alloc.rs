@@ -37,9 +37,12 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static A: Counting = Counting;
 
-/// Heap allocations in 499 steps of the closed loop under `master` (after a first step).
-fn allocations(master: Master, predict: bool) -> usize {
-    let mut l = Loop::new(master, predict, 1e-3);
+/// Heap allocations in 499 steps of the closed loop under `master` (after a first step);
+/// `external`: the reference from the `traj.*` inputs (left at their start values: a pose
+/// held), read and carried to the prediction's time at every evaluation.
+fn allocations(master: Master, predict: bool, external: bool) -> usize {
+    let c = fmu_controller::vrs();
+    let mut l = Loop::configured(master, 1e-3, &[(c.predict, predict), (c.ref_external, external)], &[]);
     l.step(0);
     COUNT.with(|n| n.set(0));
     COUNTING.with(|c| c.set(true));
@@ -55,8 +58,13 @@ fn allocations(master: Master, predict: bool) -> usize {
 #[test]
 fn a_co_simulation_step_allocates_nothing() {
     // one test, so that no other test's allocations run between the counts
-    for (master, predict) in [(Master::Feedthrough, true), (Master::GaussSeidel, false), (Master::Jacobi, true)] {
-        let n = allocations(master, predict);
-        assert_eq!(n, 0, "{n} heap allocations in 499 co-simulation steps ({master:?}, sampling.predict = {predict})");
+    for external in [false, true] {
+        for (master, predict) in [(Master::Feedthrough, true), (Master::GaussSeidel, false), (Master::Jacobi, true)] {
+            let n = allocations(master, predict, external);
+            assert_eq!(
+                n, 0,
+                "{n} heap allocations in 499 co-simulation steps ({master:?}, sampling.predict = {predict}, reference.external = {external})"
+            );
+        }
     }
 }

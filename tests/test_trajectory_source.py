@@ -161,12 +161,23 @@ def _slots(*rows):
 
 @pytest.mark.parametrize("rows,match", [
     (({}, {"time": 1.0}, {"time": 1.0}), r"waypoint 3 .*time"),
-    (({}, {"time": 1.0, "quaternion[1]": 1.2}), r"waypoint 2 .*quaternion.*norm"),
-    (({}, {"time": 2.0, "q3": 3.1}), r"waypoint 2 .*q3"),
+    (({}, {"time": 1.0, "quaternion[1]": 0.9, "quaternion[2]": 0.9}), r"waypoint 2 .*quaternion.*norm"),
+    (({}, {"time": 2.0, "q3": 2.96}, {"time": 4.0, "q3": -2.96}), r"waypoints 1.2 .*q3 spline.*joint limit"),  # past the limit between
 ])
 def test_bad_waypoint_parameters_name_the_waypoint(trajectory_fmu, rows, match):
     with pytest.raises(HarnessError, match=match):
         _init(trajectory_fmu, _slots(*rows))
+
+
+@pytest.mark.parametrize("name,value,match", [
+    ("waypoint2.q3", 3.1, r"waypoint2\.q3' is outside \[-2\.96"),           # beyond the joint-3 limit
+    ("reference.basicFrequency", 1e308, r"1e308 for 'reference\.basicFrequency' is outside \[0, 100\]"),
+    ("waypoint1.position[2]", -1e7, r"-10000000 for 'waypoint1\.position\[2\]' is outside"),
+])
+def test_parameters_out_of_their_range_are_refused_naming_it(trajectory_fmu, name, value, match):
+    # (the fuzz suite found NaN outputs with fmi2OK from reference.* constants that overflow)
+    with pytest.raises(HarnessError, match=match):
+        _init(trajectory_fmu, {"mode": 2, name: value})
 
 
 def test_waypoints_mode_without_waypoints_is_a_clear_error(trajectory_fmu):

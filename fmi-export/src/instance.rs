@@ -57,6 +57,21 @@ pub struct Instance<M: FmuModel> {
     real_outputs: Vec<Vr>,
 }
 
+/// A number in a message: as Rust writes it between 1e-4 and 1e15 in magnitude (and 0),
+/// in exponent form outside (not 1e308 as its 309 digits).
+struct Num(f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-4..1e15).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 fn type_name(t: VarType) -> &'static str {
     match t {
         VarType::Real => "Real",
@@ -242,10 +257,11 @@ impl<M: FmuModel> Instance<M> {
             }
             if v.min.is_some_and(|lo| *x < lo) || v.max.is_some_and(|hi| *x > hi) {
                 return Err(format!(
-                    "{F}: value {x} for '{}' is outside [{}, {}]",
+                    "{F}: value {} for '{}' is outside [{}, {}]",
+                    Num(*x),
                     v.name,
-                    v.min.unwrap_or(f64::NEG_INFINITY),
-                    v.max.unwrap_or(f64::INFINITY)
+                    Num(v.min.unwrap_or(f64::NEG_INFINITY)),
+                    Num(v.max.unwrap_or(f64::INFINITY))
                 ));
             }
         }

@@ -8,6 +8,15 @@ use fmi_export::model_description::{Table, Var, Vr};
 use fmi_export::Values;
 use trajectory::{b1d_of_heading, RefSample, ReferenceParams};
 
+/// Bound on the paper reference's lengths (amplitudes, offset), m.
+pub const LENGTH_BOUND: f64 = 1e3;
+/// Bound on the centre's coordinates, m.
+pub const CENTER_BOUND: f64 = 1e6;
+/// Bound on its rates (angular frequencies, yaw rate) and the drift, rad/s and 1/s.
+pub const RATE_BOUND: f64 = 100.0;
+/// Bound on the orientation amplitude, rad.
+pub const ANGLE_BOUND: f64 = 10.0;
+
 /// Value references of the constants of the paper's reference (27)–(33), `reference.*`:
 /// the controller's (its built-in reference) and a Trajectory FMU's (`paper` mode) alike.
 #[derive(Clone, Copy, Debug)]
@@ -28,21 +37,25 @@ impl PaperVrs {
     /// Declares the parameters with the paper's values as start values.
     pub fn add(t: &mut Table) -> PaperVrs {
         let rp = ReferenceParams::default();
-        let par = |n: &str, u: &str, d: &str| Var::real(n).parameter().unit(u).describe(d);
+        // ranges: lengths within 1 km (the centre 1000 km), rates within 100 rad/s
+        let par = |n: &str, u: &str, d: &str, bound: f64| Var::real(n).parameter().unit(u).describe(d).min(-bound).max(bound);
+        let len = |n: &str, d: &str| par(n, "m", d, LENGTH_BOUND);
+        let rate = |n: &str, d: &str| par(n, "rad/s", d, RATE_BOUND).min(0.0);
         PaperVrs {
-            center: t.add_vector(par("reference.center", "m", "Centre of the basic motion x_c, eq (28)"), rp.center.as_slice()),
-            basic_amplitude: t.add(par("reference.basicAmplitude", "m", "Amplitude of the basic motion, eq (28)").start(rp.basic_amplitude)),
-            basic_frequency: t.add(par("reference.basicFrequency", "rad/s", "Angular frequency of the basic motion, eq (28)").start(rp.basic_frequency)),
-            drift: t.add(par("reference.drift", "1/s", "Vertical drift inside the basic motion, eq (28)").start(rp.drift)),
-            agile_amplitude: t.add(par("reference.agileAmplitude", "m", "Amplitude of the agile motion x_a, eq (28)").start(rp.agile_amplitude)),
-            agile_frequency: t.add(par("reference.agileFrequency", "rad/s", "Angular frequency of the agile motion, eq (28)").start(rp.agile_frequency)),
-            orientation_amplitude: t
-                .add(par("reference.orientationAmplitude", "rad", "Amplitude of phi1, phi2, phi3, eq (31)").start(rp.orientation_amplitude)),
-            orientation_frequency: t.add(
-                par("reference.orientationFrequency", "rad/s", "Angular frequency of phi1, phi2, phi3, eq (31)").start(rp.orientation_frequency),
+            center: t.add_vector(par("reference.center", "m", "Centre of the basic motion x_c, eq (28)", CENTER_BOUND), rp.center.as_slice()),
+            basic_amplitude: t.add(len("reference.basicAmplitude", "Amplitude of the basic motion, eq (28)").start(rp.basic_amplitude)),
+            basic_frequency: t.add(rate("reference.basicFrequency", "Angular frequency of the basic motion, eq (28)").start(rp.basic_frequency)),
+            drift: t.add(par("reference.drift", "1/s", "Vertical drift inside the basic motion, eq (28)", RATE_BOUND).start(rp.drift)),
+            agile_amplitude: t.add(len("reference.agileAmplitude", "Amplitude of the agile motion x_a, eq (28)").start(rp.agile_amplitude)),
+            agile_frequency: t.add(rate("reference.agileFrequency", "Angular frequency of the agile motion, eq (28)").start(rp.agile_frequency)),
+            orientation_amplitude: t.add(
+                par("reference.orientationAmplitude", "rad", "Amplitude of phi1, phi2, phi3, eq (31)", ANGLE_BOUND).start(rp.orientation_amplitude),
             ),
-            com_offset: t.add_vector(par("reference.comOffset", "m", "CoM offset r_o, eq (33)"), rp.com_offset.as_slice()),
-            yaw_rate: t.add(par("reference.yawRate", "rad/s", "Heading rate of phi4 = rate * t, eq (32)").start(rp.yaw_rate)),
+            orientation_frequency: t.add(
+                rate("reference.orientationFrequency", "Angular frequency of phi1, phi2, phi3, eq (31)").start(rp.orientation_frequency),
+            ),
+            com_offset: t.add_vector(len("reference.comOffset", "CoM offset r_o, eq (33)"), rp.com_offset.as_slice()),
+            yaw_rate: t.add(par("reference.yawRate", "rad/s", "Heading rate of phi4 = rate * t, eq (32)", RATE_BOUND).start(rp.yaw_rate)),
         }
     }
 

@@ -1,4 +1,5 @@
-//! The FMUs under hostile input: seeded random FMI 2.0 call sequences with hostile values,
+//! The FMUs under hostile input (the plant, the controller and the Trajectory source, by the
+//! seed modulo 3): seeded random FMI 2.0 call sequences with hostile values,
 //! each case in a child process (this test binary re-run with `FUZZ_CHILD`), against four
 //! rules: no crash (signal, non-zero exit or a caught panic, fmi2Fatal), no call past 1 s and
 //! no case past its time limit, no non-finite Real read with fmi2OK, no non-OK status without
@@ -13,6 +14,7 @@ use fmi_export::model_description::VarType;
 use fmi_export::{api, FmuModel};
 use fmu_controller::ControllerFmu;
 use fmu_plant::PlantFmu;
+use fmu_trajectory::TrajectoryFmu;
 use std::cell::Cell;
 use std::ffi::{c_char, c_void, CString};
 use std::process::Command;
@@ -287,7 +289,11 @@ fn child(seed: u64) -> ! {
     let calls = case_calls(seed);
     let keep: Option<Vec<usize>> = std::env::var("FUZZ_KEEP").ok().map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect());
     let keep_fn = |k: usize| keep.as_ref().is_none_or(|v| v.contains(&k));
-    let r = if seed.is_multiple_of(2) { run_calls::<PlantFmu>(&calls, &keep_fn) } else { run_calls::<ControllerFmu>(&calls, &keep_fn) };
+    let r = match seed % 3 {
+        0 => run_calls::<PlantFmu>(&calls, &keep_fn),
+        1 => run_calls::<ControllerFmu>(&calls, &keep_fn),
+        _ => run_calls::<TrajectoryFmu>(&calls, &keep_fn),
+    };
     match r {
         Ok(()) => std::process::exit(0),
         Err(e) => {

@@ -19,7 +19,9 @@ fn extreme_initial_states_are_refused_with_their_limits() {
         i.setup_experiment(None, 0.0, None).unwrap();
         i.enter_initialization_mode().unwrap();
         let e = i.set_real(&[vr], &[x]).unwrap_err();
-        assert!(e.contains(&format!("value {x} for '{name}' is outside [")), "{e}");
+        // (large and tiny numbers in exponent form: 1e308, not its 309 digits)
+        let shown = if x.abs() >= 1e15 { format!("{x:e}") } else { format!("{x}") };
+        assert!(e.contains(&format!("value {shown} for '{name}' is outside [")), "{e}");
         // at the limit: initialization succeeds and every Real is finite
         let lim = if x < 0.0 { -1e3 } else { 1e3 };
         i.set_real(&[vr], &[lim]).unwrap();

@@ -85,15 +85,29 @@ impl TrajectoryFmu {
         Ok(())
     }
 
-    fn write_outputs(&self, v: &mut Values, t: f64) {
+    /// Writes the outputs of time `t`; an error names the first output that is not finite
+    /// (parameters whose products overflow) and leaves the outputs as they were.
+    fn write_outputs(&self, v: &mut Values, t: f64) -> Result<(), String> {
         let r = vrs();
         let (sample, passed) = match &self.source {
             Some(Source::Paper(p)) => (p.eval(t), 0),
             Some(Source::Waypoints(w)) => (w.eval(t), w.times().partition_point(|&tk| tk <= t) as i32),
-            None => return,
+            None => return Ok(()),
         };
+        if !sample.is_finite() {
+            let mut probe = v.clone();
+            r.traj.write(&mut probe, &sample);
+            let table = &Self::description().table;
+            let bad = r.traj.blocks().iter().flat_map(|&(vr, n)| vr..vr + n).find(|&vr| !probe.real[vr].is_finite());
+            let name = bad.and_then(|vr| table.get(vr)).map_or("traj.*", |var| var.name.as_str());
+            return Err(format!(
+                "at t = {t} s the reference is not finite ({name} = {}): the parameters overflow (mode, reference.*, the waypoints)",
+                bad.map_or(f64::NAN, |vr| probe.real[vr])
+            ));
+        }
         r.traj.write(v, &sample);
         v.integer[r.segment] = passed;
+        Ok(())
     }
 }
 
@@ -115,8 +129,7 @@ impl FmuModel for TrajectoryFmu {
             }
             _ => log.info("the paper's reference (27)-(33)"),
         }
-        self.write_outputs(v, t0);
-        Ok(())
+        self.write_outputs(v, t0)
     }
 
     fn update_outputs(&mut self, v: &mut Values, t: f64, _inputs_time: f64, initialized: bool, _log: &Logger) -> Result<(), String> {
@@ -124,13 +137,11 @@ impl FmuModel for TrajectoryFmu {
         if !initialized {
             self.build(v)?;
         }
-        self.write_outputs(v, t);
-        Ok(())
+        self.write_outputs(v, t)
     }
 
     fn do_step(&mut self, v: &mut Values, t: f64, h: f64, _log: &Logger) -> Result<(), String> {
-        self.write_outputs(v, t + h);
-        Ok(())
+        self.write_outputs(v, t + h)
     }
 
     fn save(&self, _w: &mut Writer) {}
@@ -143,3 +154,35 @@ impl FmuModel for TrajectoryFmu {
 }
 
 fmi_export::export_fmu!(TrajectoryFmu);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fuzz suite's finding (seeds 7244, 7751 with FUZZ_SEED=7000): constants whose
+    /// products overflow gave NaN outputs with fmi2OK. The ranges now refuse such constants
+    /// at the set; behind them, a reference that is not finite is an error naming the output.
+    #[test]
+    fn a_reference_that_is_not_finite_is_an_error_naming_the_output() {
+        let mut v = Values::from_table(&TrajectoryFmu::description().table);
+        let before = v.clone();
+        let p = ReferenceParams { agile_amplitude: 1e308, agile_frequency: 1e3, ..Default::default() };
+        let fmu = TrajectoryFmu { source: Some(Source::Paper(p)), ..Default::default() };
+        let e = fmu.write_outputs(&mut v, 0.3).unwrap_err();
+        assert!(e.contains("traj.ee.") && e.contains("not finite") && e.contains("t = 0.3 s"), "{e}");
+        assert_eq!(v, before, "the outputs stay as they were");
+        // within the declared ranges the extremes stay finite
+        let p = ReferenceParams {
+            agile_amplitude: fmu_common::reference::LENGTH_BOUND,
+            agile_frequency: fmu_common::reference::RATE_BOUND,
+            basic_amplitude: fmu_common::reference::LENGTH_BOUND,
+            basic_frequency: fmu_common::reference::RATE_BOUND,
+            orientation_amplitude: fmu_common::reference::ANGLE_BOUND,
+            orientation_frequency: fmu_common::reference::RATE_BOUND,
+            yaw_rate: fmu_common::reference::RATE_BOUND,
+            ..Default::default()
+        };
+        let fmu = TrajectoryFmu { source: Some(Source::Paper(p)), ..Default::default() };
+        fmu.write_outputs(&mut v, 1e6).unwrap();
+    }
+}

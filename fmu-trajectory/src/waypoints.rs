@@ -7,10 +7,15 @@ use crate::vrs;
 use fmi_export::model_description::{Table, Var, Vr};
 use fmi_export::Values;
 use std::path::Path;
+use trajectory::waypoints::{Q3_LIMIT, QUATERNION_TOLERANCE};
 use trajectory::{parse_csv, Waypoint, WaypointTrajectory, V3};
 
 /// Number of waypoint parameter slots (more waypoints: `waypoints.file`).
 pub const SLOTS: usize = 16;
+/// Bounds of a slot's time (s), position coordinates (m) and heading (rad).
+pub const TIME_BOUND: f64 = 1e6;
+pub const POSITION_BOUND: f64 = 1e6;
+pub const HEADING_BOUND: f64 = 1e3;
 
 /// Value references of one slot (`position`, `quaternion`: the first element).
 #[derive(Clone, Copy, Debug)]
@@ -26,13 +31,18 @@ impl WaypointVrs {
     /// Declares slot `k` (1-based).
     pub fn add(t: &mut Table, k: usize) -> WaypointVrs {
         let name = |s: &str| format!("waypoint{k}.{s}");
-        let par = |s: &str, u: &str, d: &str| Var::real(&name(s)).parameter().unit(u).describe(&format!("Waypoint {k}: {d}"));
+        let par = |s: &str, u: &str, d: &str, bound: f64| {
+            Var::real(&name(s)).parameter().unit(u).describe(&format!("Waypoint {k}: {d}")).min(-bound).max(bound)
+        };
         WaypointVrs {
-            time: t.add(par("time", "s", "time at which the end-effector is at this pose (increasing with k)").start(k as f64 - 1.0)),
-            position: t.add_vector(par("position", "m", "end-effector position, world frame"), &[0.0; 3]),
-            quaternion: t.add_vector(par("quaternion", "1", "end-effector orientation, unit quaternion (w, x, y, z), end-effector -> world"), &[1.0, 0.0, 0.0, 0.0]),
-            q3: t.add(par("q3", "rad", "joint 3 reference q3d").start(0.0)),
-            heading: t.add(par("heading", "rad", "heading phi4 (not wrapped: consecutive values are joined as they are)").start(0.0)),
+            time: t.add(par("time", "s", "time at which the end-effector is at this pose (increasing with k)", TIME_BOUND).start(k as f64 - 1.0)),
+            position: t.add_vector(par("position", "m", "end-effector position, world frame", POSITION_BOUND), &[0.0; 3]),
+            quaternion: t.add_vector(
+                par("quaternion", "1", "end-effector orientation, unit quaternion (w, x, y, z), end-effector -> world", 1.0 + QUATERNION_TOLERANCE),
+                &[1.0, 0.0, 0.0, 0.0],
+            ),
+            q3: t.add(par("q3", "rad", "joint 3 reference q3d (within the joint's limit)", Q3_LIMIT).start(0.0)),
+            heading: t.add(par("heading", "rad", "heading phi4 (not wrapped: consecutive values are joined as they are)", HEADING_BOUND).start(0.0)),
         }
     }
 

@@ -42,14 +42,18 @@ impl PaperVrs {
         let len = |n: &str, d: &str| par(n, "m", d, LENGTH_BOUND);
         let rate = |n: &str, d: &str| par(n, "rad/s", d, RATE_BOUND).min(0.0);
         PaperVrs {
-            center: t.add_vector(par("reference.center", "m", "Centre of the basic motion x_c, eq (28)", CENTER_BOUND), rp.center.as_slice()),
+            center: t
+                .add_vector(par("reference.center", "m", "Centre of the basic motion x_c, eq (28)", CENTER_BOUND), rp.center.as_slice()),
             basic_amplitude: t.add(len("reference.basicAmplitude", "Amplitude of the basic motion, eq (28)").start(rp.basic_amplitude)),
-            basic_frequency: t.add(rate("reference.basicFrequency", "Angular frequency of the basic motion, eq (28)").start(rp.basic_frequency)),
+            basic_frequency: t
+                .add(rate("reference.basicFrequency", "Angular frequency of the basic motion, eq (28)").start(rp.basic_frequency)),
             drift: t.add(par("reference.drift", "1/s", "Vertical drift inside the basic motion, eq (28)", RATE_BOUND).start(rp.drift)),
             agile_amplitude: t.add(len("reference.agileAmplitude", "Amplitude of the agile motion x_a, eq (28)").start(rp.agile_amplitude)),
-            agile_frequency: t.add(rate("reference.agileFrequency", "Angular frequency of the agile motion, eq (28)").start(rp.agile_frequency)),
+            agile_frequency: t
+                .add(rate("reference.agileFrequency", "Angular frequency of the agile motion, eq (28)").start(rp.agile_frequency)),
             orientation_amplitude: t.add(
-                par("reference.orientationAmplitude", "rad", "Amplitude of phi1, phi2, phi3, eq (31)", ANGLE_BOUND).start(rp.orientation_amplitude),
+                par("reference.orientationAmplitude", "rad", "Amplitude of phi1, phi2, phi3, eq (31)", ANGLE_BOUND)
+                    .start(rp.orientation_amplitude),
             ),
             orientation_frequency: t.add(
                 rate("reference.orientationFrequency", "Angular frequency of phi1, phi2, phi3, eq (31)").start(rp.orientation_frequency),

@@ -2,9 +2,9 @@
 //! `f_d`, thrust `u1 = f_d·R_b e3`, `R_d = [b2d × b3d, b2d, b3d]` with `b3d = f_d/‖f_d‖`,
 //! and `Ω_d`, `Ω̇_d` from the model-based jerk and snap of the CoM (9a).
 
-use trajectory::RefSample;
 use crate::types::*;
 use dynamics::spatial::{hat, vee};
+use trajectory::RefSample;
 
 /// Gains of the CoM loop (Table II).
 #[derive(Clone, Copy, Debug, PartialEq)]

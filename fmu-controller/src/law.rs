@@ -6,13 +6,13 @@ use crate::attitude::{attitude_control, AttitudeGains, AttitudeOut};
 use crate::com_control::{com_control, ComGains, ComOut};
 use crate::decoupling::{decouple, decouple_closed_form, Decoupling};
 use crate::predict::{predict, Actuation, PredictError};
-use trajectory::{RefSample, ReferenceParams};
 use crate::robust::{RobustParams, RobustState};
 use crate::task::TaskJacobian;
 pub use crate::task_control::TaskGains;
 use crate::task_control::{task_control, TaskInputs, TaskOut};
 use crate::types::*;
 use dynamics::*;
+use trajectory::{RefSample, ReferenceParams};
 
 /// Table I limits.
 pub use dynamics::scenario::Limits;

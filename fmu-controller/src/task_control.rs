@@ -5,10 +5,10 @@
 
 use crate::decoupling::ClosedFormDecoupling;
 use crate::orientation::{orientation_error, OrientationError};
-use trajectory::RefSample;
 use crate::task::{TaskJacobian, Q3};
 use crate::types::*;
 use dynamics::{AerialManipulatorData, AerialManipulatorState};
+use trajectory::RefSample;
 
 /// Task gains (Table II).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -10,9 +10,9 @@ use dynamics::*;
 use fmu_controller::com_control::{com_control, ComGains};
 use fmu_controller::law::ControllerParams;
 use fmu_controller::orientation::orientation_error;
-use trajectory::ReferenceParams;
 use fmu_controller::types::*;
 use nalgebra::SVector;
+use trajectory::ReferenceParams;
 
 struct Rng(u64);
 impl Rng {

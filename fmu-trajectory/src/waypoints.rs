@@ -35,14 +35,23 @@ impl WaypointVrs {
             Var::real(&name(s)).parameter().unit(u).describe(&format!("Waypoint {k}: {d}")).min(-bound).max(bound)
         };
         WaypointVrs {
-            time: t.add(par("time", "s", "time at which the end-effector is at this pose (increasing with k)", TIME_BOUND).start(k as f64 - 1.0)),
+            time: t.add(
+                par("time", "s", "time at which the end-effector is at this pose (increasing with k)", TIME_BOUND).start(k as f64 - 1.0),
+            ),
             position: t.add_vector(par("position", "m", "end-effector position, world frame", POSITION_BOUND), &[0.0; 3]),
             quaternion: t.add_vector(
-                par("quaternion", "1", "end-effector orientation, unit quaternion (w, x, y, z), end-effector -> world", 1.0 + QUATERNION_TOLERANCE),
+                par(
+                    "quaternion",
+                    "1",
+                    "end-effector orientation, unit quaternion (w, x, y, z), end-effector -> world",
+                    1.0 + QUATERNION_TOLERANCE,
+                ),
                 &[1.0, 0.0, 0.0, 0.0],
             ),
             q3: t.add(par("q3", "rad", "joint 3 reference q3d (within the joint's limit)", Q3_LIMIT).start(0.0)),
-            heading: t.add(par("heading", "rad", "heading phi4 (not wrapped: consecutive values are joined as they are)", HEADING_BOUND).start(0.0)),
+            heading: t.add(
+                par("heading", "rad", "heading phi4 (not wrapped: consecutive values are joined as they are)", HEADING_BOUND).start(0.0),
+            ),
         }
     }
 

@@ -24,7 +24,7 @@ struct Fmu {
 
 impl Fmu {
     fn new() -> Fmu {
-        Fmu { import: fmi::import::from_path(&trajectory_fmu()).expect("fmi crate imports the FMU") }
+        Fmu { import: fmi::import::from_path(trajectory_fmu()).expect("fmi crate imports the FMU") }
     }
     fn vr(&self, n: &str) -> u32 {
         self.import.model_description().model_variable_by_name(n).unwrap_or_else(|_| panic!("no variable {n}")).value_reference
@@ -52,11 +52,7 @@ fn paper_ee(t: f64, center: [f64; 3]) -> [[f64; 3]; 3] {
     let (ab, wb, d, aa, wa) = (0.5, 0.5, 0.045, 0.1, 3.0);
     let (sb, cb, sa, ca) = ((wb * t).sin(), (wb * t).cos(), (wa * t).sin(), (wa * t).cos());
     [
-        [
-            center[0] + ab * -sb + aa * sa,
-            center[1] + ab * -cb + aa * ca,
-            center[2] + ab * (sb + d * t) + aa * ca,
-        ],
+        [center[0] + ab * -sb + aa * sa, center[1] + ab * -cb + aa * ca, center[2] + ab * (sb + d * t) + aa * ca],
         [ab * -wb * cb + aa * wa * ca, ab * wb * sb - aa * wa * sa, ab * (wb * cb + d) - aa * wa * sa],
         [ab * wb * wb * sb - aa * wa * wa * sa, ab * wb * wb * cb - aa * wa * wa * ca, -ab * wb * wb * sb - aa * wa * wa * ca],
     ]
@@ -66,11 +62,15 @@ fn paper_ee(t: f64, center: [f64; 3]) -> [[f64; 3]; 3] {
 fn paper_mode_is_the_papers_reference_at_every_communication_point() {
     let f = Fmu::new();
     let center = [0.4, 0.2, 1.1];
-    let outs: Vec<u32> = ["traj.ee.position", "traj.ee.velocity", "traj.ee.acceleration"].iter().flat_map(|b| f.vrs(&names(b, 3))).collect();
+    let outs: Vec<u32> =
+        ["traj.ee.position", "traj.ee.velocity", "traj.ee.acceleration"].iter().flat_map(|b| f.vrs(&names(b, 3))).collect();
     let (heading, com) = (f.vr("traj.heading"), f.vrs(&names("traj.com.position", 3)));
     // two clocks: k h with h = 1 ms, and t += h with h = 7 ms
     for (h, accumulate) in [(1e-3, false), (7e-3, true)] {
-        let mut inst = f.instance(&[("reference.center[1]", 0.4), ("reference.center[2]", 0.2), ("reference.center[3]", 1.1), ("reference.yawRate", 0.3)], &[("mode", 1)]);
+        let mut inst = f.instance(
+            &[("reference.center[1]", 0.4), ("reference.center[2]", 0.2), ("reference.center[3]", 1.1), ("reference.yawRate", 0.3)],
+            &[("mode", 1)],
+        );
         inst.exit_initialization_mode().unwrap();
         let mut worst: f64 = 0.0;
         let mut t = 0.0;
@@ -90,7 +90,8 @@ fn paper_mode_is_the_papers_reference_at_every_communication_point() {
             let mut xd = [0.0; 3];
             inst.get_real(&com, &mut xd).unwrap();
             let (s, c) = (0.3 * t).sin_cos();
-            let xc = [center[0] - 0.5 * (0.5 * t).sin(), center[1] - 0.5 * (0.5 * t).cos(), center[2] + 0.5 * ((0.5 * t).sin() + 0.045 * t)];
+            let xc =
+                [center[0] - 0.5 * (0.5 * t).sin(), center[1] - 0.5 * (0.5 * t).cos(), center[2] + 0.5 * ((0.5 * t).sin() + 0.045 * t)];
             let want = [xc[0] - 0.3 * c, xc[1] - 0.3 * s, xc[2] + 0.6];
             for i in 0..3 {
                 worst = worst.max((xd[i] - want[i]).abs());
@@ -118,10 +119,13 @@ fn quat_to_r(q: [f64; 4]) -> [f64; 9] {
     ]
 }
 
-/// Three waypoints: (time, position, quaternion, q3, heading).
-const WAYPOINTS: [(f64, [f64; 3], [f64; 4], f64, f64); 3] = [
+/// One waypoint: time, position, quaternion (w, x, y, z), q3, heading.
+type Row = (f64, [f64; 3], [f64; 4], f64, f64);
+
+/// Three waypoints: 90° about z, then 45° about x (cos, sin of 22.5°).
+const WAYPOINTS: [Row; 3] = [
     (0.0, [0.6, -0.4, 1.4], [1.0, 0.0, 0.0, 0.0], 0.0, 0.0),
-    (2.0, [0.6, 0.6, 1.5], [0.7071067811865476, 0.0, 0.0, 0.7071067811865476], 0.3, 1.5707963267948966),
+    (2.0, [0.6, 0.6, 1.5], [std::f64::consts::FRAC_1_SQRT_2, 0.0, 0.0, std::f64::consts::FRAC_1_SQRT_2], 0.3, std::f64::consts::FRAC_PI_2),
     (5.0, [0.2, 0.1, 1.2], [0.9238795325112867, 0.3826834323650898, 0.0, 0.0], -0.2, 3.5),
 ];
 

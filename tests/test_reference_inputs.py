@@ -143,7 +143,7 @@ def _controller_in_init(fmus, values: dict):
 
 def test_bad_reference_inputs_are_named(fmus):
     ref = Reference()
-    good = dict(zip(TRAJ, reference_inputs(ref, 0.3)))
+    good = dict(zip(TRAJ, reference_inputs(ref, 0.3), strict=True))
     # a matrix that is not a rotation
     bad = dict(good, **{"traj.ee.R[1,1]": 1.5})
     ctl = _controller_in_init(fmus, bad)

@@ -208,7 +208,7 @@ def test_a_missions_page_shows_its_waypoints(tmp_path):
                              re.S).group(1))
     assert [w["t"] for w in d["waypoints"]] == [w.time for w in sc.waypoints]
     origin = np.array(d["origin"])
-    for w, shown in zip(sc.waypoints, d["waypoints"]):
+    for w, shown in zip(sc.waypoints, d["waypoints"], strict=True):
         assert np.allclose(np.array(shown["p"]) + origin, w.position, atol=1e-12)
     # the reference path at t = 0 is the first waypoint (frames relative to the origin)
     ee_ref = np.frombuffer(replay.base64.b64decode(d["frames"]["ee_ref"]), dtype=np.float32).reshape(-1, 3)

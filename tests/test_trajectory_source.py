@@ -62,7 +62,7 @@ def test_paper_mode_is_the_oracles_reference(trajectory_fmu):
     want = np.array([reference_inputs(ref, t) for t in r["time"]])
     scale = np.maximum(np.abs(want), 1.0)
     worst = np.max(np.abs(got - want) / scale, axis=0)
-    assert np.all(worst <= 1e-12), {n: w for n, w in zip(TRAJ, worst) if w > 1e-12}
+    assert np.all(worst <= 1e-12), {n: w for n, w in zip(TRAJ, worst, strict=True) if w > 1e-12}
 
 
 def _through_trajectory(sc):
@@ -162,7 +162,8 @@ def _slots(*rows):
 @pytest.mark.parametrize("rows,match", [
     (({}, {"time": 1.0}, {"time": 1.0}), r"waypoint 3 .*time"),
     (({}, {"time": 1.0, "quaternion[1]": 0.9, "quaternion[2]": 0.9}), r"waypoint 2 .*quaternion.*norm"),
-    (({}, {"time": 2.0, "q3": 2.96}, {"time": 4.0, "q3": -2.96}), r"waypoints 1.2 .*q3 spline.*joint limit"),  # past the limit between
+    # within the limit at the waypoints, past it between them
+    (({}, {"time": 2.0, "q3": 2.96}, {"time": 4.0, "q3": -2.96}), r"waypoints 1.2 .*q3 spline.*joint limit"),
 ])
 def test_bad_waypoint_parameters_name_the_waypoint(trajectory_fmu, rows, match):
     with pytest.raises(HarnessError, match=match):

@@ -268,7 +268,8 @@ def scenario_parameters(sc, variables) -> dict[str, dict]:
     controller, trajectory = dict(sc.controller), dict(sc.trajectory)
     if sc.reference == "trajectory":
         if "reference.external" in controller:
-            raise SspError(f"{sc.name}: reference = 'trajectory' sets the controller's reference.external: leave it out of [controller]")
+            raise SspError(f"{sc.name}: reference = 'trajectory' sets the controller's reference.external: "
+                           "leave it out of [controller]")
         controller["reference.external"] = True
     if sc.waypoints:
         trajectory.update(waypoint_parameters(sc, variables["trajectory"]))

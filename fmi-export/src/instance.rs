@@ -349,6 +349,8 @@ impl<M: FmuModel> Instance<M> {
         const F: &str = "fmi2ExitInitializationMode";
         self.expect(F, &[Phase::InitializationMode])?;
         self.model.exit_initialization(&mut self.values, self.time, &self.log).map_err(|e| format!("{F}: {e}"))?;
+        // the outputs it wrote, like those of every other hook: no non-finite value with fmi2OK
+        self.check_outputs().map_err(|e| format!("{F}: {e}"))?;
         self.phase = Phase::StepComplete;
         self.dirty = false;
         Ok(self.status())

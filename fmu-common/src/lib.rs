@@ -31,6 +31,9 @@ pub fn put_m3(v: &mut Values, vr: Vr, m: &Mat3) {
     v.set_reals(vr, m.transpose().as_slice());
 }
 
+/// Upper bound of `g`, m/s² (about ten times the Earth's).
+pub const GRAVITY_MAX: f64 = 100.0;
+
 /// `robotDescription`, `armature[1..7]`, `g`.
 #[derive(Clone, Debug)]
 pub struct RobotVrs {
@@ -59,6 +62,7 @@ pub fn add_robot(t: &mut Table) -> RobotVrs {
             .parameter()
             .unit("m/s2")
             .min(0.0)
+            .max(GRAVITY_MAX)
             .start(dynamics::model::STANDARD_GRAVITY)
             .describe("Gravitational acceleration (along -world z)"),
     );

@@ -54,3 +54,30 @@ fn a_step_beyond_the_work_bound_is_discarded_naming_it() {
     j.exit_initialization_mode().unwrap();
     assert_eq!(j.do_step(0.0, 1e-3).unwrap(), 0);
 }
+
+/// The case an outside fuzzer found: `g` = 1e308 with a tiny thrust limit gave `energy` = inf
+/// with fmi2OK after initialization, and a step failing with the wrong cause. `g` now has a
+/// physical range (refused at the set, naming it), and at the bound the plant initializes with
+/// every Real finite and steps.
+#[test]
+fn absurd_gravity_is_refused_and_the_bound_steps() {
+    let r = vrs();
+    let new = || {
+        let ctx = Context { instance_name: "g".into(), resources: None };
+        let mut i = Instance::<PlantFmu>::new(Logger::silent("g"), ctx).unwrap();
+        i.setup_experiment(None, 0.0, None).unwrap();
+        i.enter_initialization_mode().unwrap();
+        i
+    };
+    let mut i = new();
+    let e = i.set_real(&[r.robot.gravity, r.limits.thrust_max], &[1e308, 1e-9]).unwrap_err();
+    assert!(e.contains("value 1e308 for 'g' is outside [0, 100]"), "{e}");
+    let mut i = new();
+    i.set_real(&[r.robot.gravity, r.limits.thrust_max], &[fmu_common::GRAVITY_MAX, 1e-9]).unwrap();
+    i.exit_initialization_mode().unwrap();
+    let reals: Vec<u32> = <PlantFmu as FmuModel>::description().table.vars.iter().filter(|v| v.ty == VarType::Real).map(|v| v.vr).collect();
+    let mut out = vec![0.0; reals.len()];
+    i.get_real(&reals, &mut out).unwrap();
+    assert!(out.iter().all(|x| x.is_finite()));
+    assert_eq!(i.do_step(0.0, 1e-3).unwrap(), 0);
+}

@@ -24,3 +24,17 @@ fn a_non_finite_output_fails_the_call_naming_it() {
     j.set_real(&[r.u], &[1e300]).unwrap();
     j.do_step(0.0, 0.1).unwrap();
 }
+
+/// The outputs `fmi2ExitInitializationMode` writes are checked like every other hook's (the
+/// plant's `energy` once left it as inf with fmi2OK): `ky = k y0` overflows there.
+#[test]
+fn a_non_finite_output_of_the_initialization_fails_it_naming_it() {
+    let r = vrs();
+    let ctx = Context { instance_name: "init".into(), resources: None };
+    let mut i = Instance::<Lag>::new(Logger::silent("init"), ctx).unwrap();
+    i.setup_experiment(None, 0.0, None).unwrap();
+    i.enter_initialization_mode().unwrap();
+    i.set_real(&[r.k, r.y0], &[1e300, 1e300]).unwrap();
+    let e = i.exit_initialization_mode().unwrap_err();
+    assert_eq!(e, "fmi2ExitInitializationMode: output 'ky' = inf is not finite");
+}

@@ -22,6 +22,17 @@ def build_fmu(identifier: str) -> Path:
 
 
 @pytest.fixture(scope="session")
+def fmu_dir() -> Path:
+    """The folder of every FMU of the scenarios' systems (interface.COMPONENTS), built by the
+    packager first (incremental: quick when nothing changed)."""
+    from amfmu import interface
+
+    for model in interface.COMPONENTS.values():
+        build_fmu(model)
+    return FMU_DIR
+
+
+@pytest.fixture(scope="session")
 def lag_fmu() -> Path:
     return build_fmu("FirstOrderLag")
 

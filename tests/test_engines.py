@@ -15,7 +15,6 @@ import pytest
 from lxml import etree
 
 from amfmu import cli, cosim, engines, interface, reference, scenario, ssp
-from conftest import FMU_DIR, build_fmu
 
 # 0.2 mm over t in [2, 20] s: what an independent reproduction found (docs/spec/scenario.md)
 EE_ERROR_TARGET_M = 2e-4
@@ -33,14 +32,6 @@ T_END = 20.0
 STEP = 1e-3
 SCENARIOS = scenario.available()
 EE = [f"ee[{k}]" for k in (1, 2, 3)]
-
-@pytest.fixture(scope="module")
-def fmu_dir():
-    # the FMUs of this checkout (an incremental build: quick when nothing changed)
-    for model in interface.COMPONENTS.values():
-        build_fmu(model)
-    return FMU_DIR
-
 
 @pytest.fixture(scope="module")
 def ssp_dir(fmu_dir, tmp_path_factory):

@@ -16,14 +16,6 @@ from lxml import etree
 import amfmu
 from amfmu import cli, comparison, cosim, interface, metrics, results, scenario, ssp
 from amfmu.fmu import Fmu, HarnessError
-from conftest import build_fmu
-
-
-@pytest.fixture(scope="module")
-def fmu_dir():
-    for model in interface.COMPONENTS.values():
-        build_fmu(model)
-    return cosim.FMU_DIR
 
 
 @pytest.mark.parametrize("name", ["nominal", "disturbances"])

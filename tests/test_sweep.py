@@ -12,17 +12,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from amfmu import cosim, interface, make_urdf, scenario, sweep
-from conftest import ROOT, build_fmu, dask_processes, stop_processes
+from amfmu import cosim, make_urdf, scenario, sweep
+from conftest import ROOT, dask_processes, stop_processes
 
 URDF = ROOT / "resources" / "aerial_manipulator.urdf"
-
-
-@pytest.fixture(scope="module")
-def fmu_dir():
-    for model in interface.COMPONENTS.values():
-        build_fmu(model)
-    return cosim.FMU_DIR
 
 
 # ------------------------------------------------------------------ the file and its expansion

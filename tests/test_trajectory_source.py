@@ -18,7 +18,6 @@ from fmpy.validation import validate_fmu
 
 from amfmu import cosim, engines, interface, metrics, scenario, ssp
 from amfmu.fmu import Fmu, HarnessError
-from conftest import FMU_DIR, build_fmu
 from oracle_law import Reference
 from test_reference_inputs import TRAJ, reference_inputs
 
@@ -32,13 +31,6 @@ TOL_STARTUP = 1e-6
 # 2.3e4: the damped inverse) the loop amplifies that to 1.8e-7 m, as it amplifies the last bits
 # of the communication points to 1.3e-8 m (test_engines)
 SETTLED_TOL = {("disturbances", "jacobi"): 5e-7}
-
-
-@pytest.fixture(scope="module")
-def fmu_dir():
-    for model in interface.COMPONENTS.values():
-        build_fmu(model)
-    return FMU_DIR
 
 
 @pytest.fixture(scope="module")
@@ -264,3 +256,20 @@ def test_nominal_through_the_trajectory_fmu_in_engines(fmu_dir, engine, tmp_path
     settled = t >= SETTLED
     print(f"{engine}: max |EE(trajectory FMU) - EE(built-in)| = {d.max():.3e} m, after {SETTLED} s {d[settled].max():.3e} m")
     assert d.max() <= TOL_STARTUP and d[settled].max() <= TOL
+
+
+def test_the_cli_flies_any_scenario_through_the_trajectory_fmu(fmu_dir, tmp_path):
+    """`amfmu run SCENARIO --reference trajectory`: under jacobi the run differs from the
+    built-in reference's by the first step's extrapolation only (not bitwise, below 1e-6 m)."""
+    from amfmu import cli
+
+    ee = {}
+    for ref in ("builtin", "trajectory"):
+        out = tmp_path / ref
+        argv = ["--fmu-dir", str(fmu_dir), "run", "nominal", "--t-end", "1.0", "--no-plots", "--master", "jacobi",
+                "--reference", ref, "--out", str(out)]
+        assert cli.main(argv) == 0
+        data = np.genfromtxt(out / "nominal" / "timeseries.csv", delimiter=",", names=True)
+        ee[ref] = np.column_stack([data[f"ee{k}"] for k in (1, 2, 3)])
+    d = np.max(np.abs(ee["builtin"] - ee["trajectory"]))
+    assert 0.0 < d < TOL_STARTUP, d

@@ -5,7 +5,7 @@ list, bench; comparison: masters; replay: view; sweep; hashes; native_cli: nativ
 import argparse
 import sys
 
-from . import comparison, cosim, hashes, native_cli, replay, results, sweep
+from . import comparison, cosim, hashes, native_cli, replay, results, scenario, sweep
 from .fmu import HarnessError
 from .interface import ROOT, SSP_DIR
 
@@ -27,6 +27,9 @@ def main(argv=None):
                    help="set a controller parameter (repeatable), e.g. sampling.predict=false")
     r.add_argument("--plant", action="append", metavar="NAME=VALUE", help="set a plant parameter (repeatable)")
     r.add_argument("--strict", action="store_true", help="stop on any status other than fmi2OK (as PyFMI's master does)")
+    r.add_argument("--reference", choices=scenario.REFERENCES, default=None,
+                   help="what the controller flies, whatever the scenario says: 'builtin' (27)-(33) or 'trajectory' "
+                        "(the Trajectory FMU's outputs, reference.external = true)")
     w = sub.add_parser("ssp", help="write each scenario's SSP 1.0 file (default: all) and validate it")
     w.add_argument("scenarios", nargs="*", help="scenario names or .toml paths, or 'all'")
     w.add_argument("--out", default=str(SSP_DIR), help="default target/ssp")

@@ -106,6 +106,9 @@ def add_parser(sub) -> None:
     r.add_argument("--controller", action="append", metavar="NAME=VALUE", help="set a controller parameter (repeatable)")
     r.add_argument("--plant", action="append", metavar="NAME=VALUE", help="set a plant parameter (repeatable)")
     r.add_argument("--strict", action="store_true", help="stop on any status other than fmi2OK")
+    r.add_argument("--reference", choices=scenario.REFERENCES, default=None,
+                   help="what the controller flies, whatever the scenario says: 'builtin' (27)-(33) or 'trajectory' "
+                        "(the Trajectory FMU's outputs, reference.external = true)")
     b = ns.add_parser("bench", help="the 20 s nominal scenario natively and with the FMPy harness in this process: "
                                     "real-time factors and their ratio")
     b.add_argument("--master", choices=[*cosim.MASTERS, "all"], default="feedthrough")

@@ -169,7 +169,10 @@ def cmd_run(args, run=None):
     for sc in scs:
         sc.controller.update(ctl_over)
         sc.plant.update(plant_over)
-        overridden = bool(ctl_over or plant_over)
+        reference = getattr(args, "reference", None)
+        if reference is not None:
+            sc.reference = reference
+        overridden = bool(ctl_over or plant_over or reference)
         where = ", lag in the plant" if sc.lag else ""
         how = "natively, " if run is not None else ""
         print(f"running {sc.name} ({how}{args.master}{where}): {sc.description}", flush=True)

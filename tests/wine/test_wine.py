@@ -173,8 +173,9 @@ def loop_config(unpacked, platform, out_dir, resources=None):
               if c == "output" and k == "Real" and n in ctl and ctl[n][1] == "input"]
     to_plant = [(n, ctl[n][0], plant[n][0]) for n, (_, c, k) in ctl.items()
                 if c == "output" and k == "Real" and n in plant and plant[n][1] == "input"]
-    # every controller input is fed by the plant, and the commands reach the plant
-    assert {n for n, _, _ in to_ctl} == {n for n, (_, c, _) in ctl.items() if c == "input"}
+    # every controller input but the reference (traj.*, unused with the default
+    # reference.external = false) is fed by the plant, and the commands reach the plant
+    assert {n for n, _, _ in to_ctl} == {n for n, (_, c, _) in ctl.items() if c == "input" and not n.startswith("traj.")}
     assert {n for n, _, _ in to_plant} >= {"thrust", "torque[1]", "tau[7]"}
     lines += [f"connect 0 {a} 1 {b}" for _, a, b in to_ctl]
     lines += [f"connect 1 {a} 0 {b}" for _, a, b in to_plant]

@@ -259,14 +259,15 @@ def test_nominal_through_the_trajectory_fmu_in_engines(fmu_dir, engine, tmp_path
 
 
 def test_the_cli_flies_any_scenario_through_the_trajectory_fmu(fmu_dir, tmp_path):
-    """`amfmu run SCENARIO --reference trajectory`: under jacobi the run differs from the
-    built-in reference's by the first step's extrapolation only (not bitwise, below 1e-6 m)."""
+    """`amfmu run SCENARIO --reference trajectory` (2.5 s: the checks' windows start at 2 s):
+    under jacobi the run differs from the built-in reference's by the first step's
+    extrapolation only (not bitwise, below 1e-6 m)."""
     from amfmu import cli
 
     ee = {}
     for ref in ("builtin", "trajectory"):
         out = tmp_path / ref
-        argv = ["--fmu-dir", str(fmu_dir), "run", "nominal", "--t-end", "1.0", "--no-plots", "--master", "jacobi",
+        argv = ["--fmu-dir", str(fmu_dir), "run", "nominal", "--t-end", "2.5", "--no-plots", "--master", "jacobi",
                 "--reference", ref, "--out", str(out)]
         assert cli.main(argv) == 0
         data = np.genfromtxt(out / "nominal" / "timeseries.csv", delimiter=",", names=True)

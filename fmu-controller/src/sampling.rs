@@ -10,6 +10,7 @@ use crate::values::{state, write_outputs};
 use crate::{predict, robust, vrs, ControllerFmu};
 use dynamics::AerialManipulatorState;
 use fmi_export::{FmuModel, Logger, Values};
+use fmu_common::reference::hold_start;
 use fmu_common::Commands;
 use trajectory::RefSample;
 
@@ -287,10 +288,12 @@ impl ControllerFmu {
     }
 
     /// With `reference.external`, the reference of the `traj.*` inputs, which go with the
-    /// state of the inputs' time, carried to the law's time `t_law` by its derivatives
-    /// ([`trajectory::RefSample::advanced`]: a prediction under a Jacobi master). During the
-    /// start-up hold, inputs that are all zero are stood in for by their start values, of
-    /// the start time. `None`: the paper's reference (27)–(33).
+    /// state of the inputs' time, carried to the law's time `t_law` (a prediction under a
+    /// Jacobi master) through the samples of the last two input times
+    /// ([`RefSample::extrapolated`]), or by its own derivatives when there is one
+    /// ([`RefSample::advanced`]). During the start-up hold, inputs that are all zero are
+    /// stood in for by their start values ([`hold_start`]), of the start time. `None`: the
+    /// paper's reference (27)–(33).
     fn external_reference(&mut self, v: &Values, inputs_time: f64, t_law: f64) -> Result<Option<RefSample>, String> {
         let external = self.ctl.as_ref().is_some_and(|c| c.params.reference_external);
         if !external {
@@ -298,9 +301,7 @@ impl ControllerFmu {
         }
         let traj = &vrs().traj;
         if self.s.holding && traj.all_zero(v) {
-            let start = Values::from_table(&Self::description().table);
-            let r = traj.read(&start).expect("the traj.* start values are a valid reference");
-            return Ok(Some(r.advanced(t_law - self.s.start_time)));
+            return Ok(Some(hold_start().advanced(t_law - self.s.start_time)));
         }
         let r = traj.read(v).map_err(|e| {
             format!("{e} (reference.external = true: the reference comes from the traj.* inputs; connect them to a trajectory source)")

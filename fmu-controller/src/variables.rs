@@ -42,7 +42,7 @@ variables! {
                 "Take the reference from the traj.* inputs (a trajectory source: the end-effector pose with two derivatives, the \
                  CoM to its snap, heading and q3 with two derivatives, world frame) instead of the paper's (27)-(33); the inputs \
                  of a communication point go with the state of that point, and a prediction (sampling.predict) carries them to \
-                 its time by Taylor. false: the reference.* constants above",
+                 its time through the samples of the last two input times. false: the reference.* constants above",
             ));
         pub cond_max: Vr = t.add(par("guard.condMax", "1", "cond(J3) above which a damped inverse replaces J3^-1 (Assumption 1)").min(1.0).start(d.cond_max));
         pub thrust_floor: Vr = t.add(par("guard.thrustFloor", "N", "Floor on |f_d| (Assumption 2)").min(0.0).start(d.thrust_floor));

@@ -147,8 +147,7 @@ impl FmuModel for TrajectoryFmu {
     fn save(&self, _w: &mut Writer) {}
 
     fn load(&mut self, v: &Values, _r: &mut Reader, _initialized: bool) -> Result<(), String> {
-        // the restored parameters may differ from the current ones: rebuild from them
-        self.source = None;
+        // from the restored parameters (rebuilt only when they differ from the current ones)
         self.build(v)
     }
 }

@@ -7,6 +7,9 @@
 #[macro_export]
 macro_rules! export_fmu {
     ($model:ty) => {
+        // not in the fuzz targets (tools/fuzz.sh builds with `--cfg fuzzing`), which link
+        // every FMU into one binary and call them through `api` (the symbols would clash)
+        #[cfg(not(fuzzing))]
         mod __fmi2_exports {
             // FMI's C names (fmi2GetReal...); the safety contract is the FMI standard's
             #![allow(non_snake_case, clippy::missing_safety_doc)]

@@ -1,84 +1,113 @@
-//! The FMUs under hostile input (the plant, the controller and the Trajectory source, by the
-//! seed modulo 3): seeded random FMI 2.0 call sequences with hostile values,
-//! each case in a child process (this test binary re-run with `FUZZ_CHILD`), against four
-//! rules: no crash (signal, non-zero exit or a caught panic, fmi2Fatal), no call past 1 s and
-//! no case past its time limit, no non-finite Real read with fmi2OK, no non-OK status without
-//! a log message. A failing case is shrunk to a minimal call sequence.
-//!
-//! CI runs a slice (`FUZZ_CASES`, default 200); the long run is
-//! `FUZZ_CASES=10000 cargo test --release -p fmu-controller --test fuzz -- --nocapture`
-//! (`FUZZ_SEED` shifts the seeds).
+//! FMI 2.0 call sequences with hostile values against one FMU, and the rules every call
+//! must keep: no crash (a signal, or a caught panic: fmi2Fatal), no call past its bound, no
+//! non-finite Real read with fmi2OK, no non-OK status without a log message. Shared by the
+//! seeded random suite (`tests/random_sequences.rs`, each case in a child process, shrunk
+//! when it fails) and the coverage-guided target [`crate::call_sequence`].
 
+use crate::draw::{Draw, Rng};
 use fmi_export::fmi_sys::fmi2::*;
 use fmi_export::model_description::VarType;
 use fmi_export::{api, FmuModel};
-use fmu_controller::ControllerFmu;
-use fmu_plant::PlantFmu;
-use fmu_trajectory::TrajectoryFmu;
 use std::cell::Cell;
 use std::ffi::{c_char, c_void, CString};
-use std::process::Command;
 use std::time::{Duration, Instant};
-
-const CALL_BOUND: Duration = Duration::from_secs(1);
-const CASE_LIMIT: Duration = Duration::from_secs(30);
-
-/// xorshift64*: seeded, reproducible.
-struct Rng(u64);
-
-impl Rng {
-    fn new(seed: u64) -> Rng {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-    fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
-        xs[self.below(xs.len())]
-    }
-}
 
 /// Values a hostile master might send.
 const VALUES: [f64; 16] =
     [0.0, -0.0, 1.0, -1.0, 0.5, 1e-3, 2.0, 1e3, -1e3, 1e6, 1e154, -1e308, 1e308, f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+
+/// Log messages received on this thread so far (every non-OK status must add one).
+pub fn messages() -> usize {
+    MESSAGES.with(|m| m.get())
+}
+
+/// Callbacks with [`logger`], counting messages.
+pub fn callbacks() -> fmi2CallbackFunctions {
+    fmi2CallbackFunctions {
+        // SAFETY: see `logger`: the same registers as the variadic type on these platforms.
+        logger: Some(unsafe {
+            std::mem::transmute::<*const (), unsafe extern "C" fn(*mut c_void, fmi2String, fmi2Status, fmi2String, fmi2String, ...)>(
+                logger as *const (),
+            )
+        }),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: std::ptr::null_mut(),
+    }
+}
 
 thread_local! {
     static MESSAGES: Cell<usize> = const { Cell::new(0) };
 }
 
 /// The FMUs log with format "%s" and the message as the one variadic argument, which the
-/// x86-64 and AArch64 calling conventions pass like a sixth fixed one.
+/// x86-64 and AArch64 calling conventions pass like a sixth fixed one. `FUZZ_LOG=1` prints
+/// every message on stderr (to read what a finding's calls reported).
 unsafe extern "C" fn logger(
     _env: *mut c_void,
     _name: *const c_char,
-    _status: fmi2Status,
+    status: fmi2Status,
     _cat: *const c_char,
     _fmt: *const c_char,
-    _msg: *const c_char,
+    msg: *const c_char,
 ) {
     MESSAGES.with(|m| m.set(m.get() + 1));
+    if std::env::var_os("FUZZ_LOG").is_some() && !msg.is_null() {
+        // SAFETY: the FMUs pass a NUL-terminated message.
+        eprintln!("[status {status}] {}", unsafe { std::ffi::CStr::from_ptr(msg) }.to_string_lossy());
+    }
 }
 
-/// One call of a case: which, and the raw choices its arguments come from.
-#[derive(Clone, Copy, Debug)]
-struct Call {
-    kind: usize,
-    a: u64,
-    b: u64,
-    c: u64,
+/// Bytes per call: where its arguments come from ([`Draw`]).
+pub const CALL_BYTES: usize = 24;
+
+/// One call of a case: which, and the bytes its arguments are drawn from.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct Call {
+    pub kind: u8,
+    pub bytes: [u8; CALL_BYTES],
 }
 
-const KINDS: usize = 14;
+impl std::fmt::Debug for Call {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let hex: String = self.bytes.iter().map(|b| format!("{b:02x}")).collect();
+        write!(f, "{}({hex})", KIND_NAMES[self.kind as usize % KINDS])
+    }
+}
 
-fn case_calls(seed: u64) -> Vec<Call> {
+/// The kinds of call, by `Call::kind` modulo [`KINDS`].
+pub const KINDS: usize = 14;
+const KIND_NAMES: [&str; KINDS] = [
+    "instantiate",
+    "setupExperiment",
+    "enterInitializationMode",
+    "exitInitializationMode",
+    "setReal",
+    "getReal",
+    "setBoolean",
+    "setInteger",
+    "setString",
+    "doStep",
+    "getFMUstate",
+    "setFMUstate",
+    "serialize+deserialize+setFMUstate",
+    "terminate|reset|freeFMUstate",
+];
+
+/// The longest case a fuzzer's input may describe.
+pub const MAX_CALLS: usize = 256;
+
+/// The seeded random suite's case: mostly a legal life cycle, now and then any call.
+pub fn case_calls(seed: u64) -> Vec<Call> {
     let mut r = Rng::new(seed);
-    let call = |kind: usize, r: &mut Rng| Call { kind, a: r.next(), b: r.next(), c: r.next() };
+    let call = |kind: usize, r: &mut Rng| {
+        let mut bytes = [0u8; CALL_BYTES];
+        for c in bytes.chunks_mut(8) {
+            c.copy_from_slice(&r.next().to_le_bytes()[..c.len()]);
+        }
+        Call { kind: kind as u8, bytes }
+    };
     // mostly a legal life cycle (instantiate, set up, initialize with hostile parameters,
     // then sets, steps, reads and FMU states), now and then any call at all
     let mut calls = vec![call(0, &mut r), call(1, &mut r), call(2, &mut r)];
@@ -94,8 +123,37 @@ fn case_calls(seed: u64) -> Vec<Call> {
     calls
 }
 
-/// What a child found: the rule broken, at which call.
-fn run_calls<M: FmuModel>(calls: &[Call], keep: &dyn Fn(usize) -> bool) -> Result<(), String> {
+/// A fuzzer's case: byte 0 picks the model (modulo [`crate::models::MODELS`]'s length), then
+/// each call is a kind byte and [`CALL_BYTES`] bytes (zero-padded at the end).
+pub fn case_from_bytes(data: &[u8]) -> (usize, Vec<Call>) {
+    let model = data.first().copied().unwrap_or(0) as usize;
+    let calls = data
+        .get(1..)
+        .unwrap_or(&[])
+        .chunks(1 + CALL_BYTES)
+        .take(MAX_CALLS)
+        .map(|c| {
+            let mut bytes = [0u8; CALL_BYTES];
+            bytes[..c.len() - 1].copy_from_slice(&c[1..]);
+            Call { kind: c[0] % KINDS as u8, bytes }
+        })
+        .collect();
+    (model, calls)
+}
+
+/// The inverse of [`case_from_bytes`] (the corpus's seeds are written with it).
+pub fn case_to_bytes(model: usize, calls: &[Call]) -> Vec<u8> {
+    let mut out = vec![model as u8];
+    for c in calls {
+        out.push(c.kind);
+        out.extend_from_slice(&c.bytes);
+    }
+    out
+}
+
+/// Runs the calls kept by `keep` (index in `calls`) against a fresh instance of `M`;
+/// `Err` names the rule broken and the call. `call_bound`: the longest a call may take.
+pub fn run_calls<M: FmuModel>(calls: &[Call], keep: &dyn Fn(usize) -> bool, call_bound: Duration) -> Result<(), String> {
     let d = M::description();
     let vars = &d.table.vars;
     let reals: Vec<u32> = vars.iter().filter(|v| v.ty == VarType::Real).map(|v| v.vr).collect();
@@ -103,18 +161,7 @@ fn run_calls<M: FmuModel>(calls: &[Call], keep: &dyn Fn(usize) -> bool) -> Resul
     let ints: Vec<u32> = vars.iter().filter(|v| v.ty == VarType::Integer).map(|v| v.vr).collect();
     let strs: Vec<u32> = vars.iter().filter(|v| v.ty == VarType::String).map(|v| v.vr).collect();
     let inputs: Vec<u32> = d.table.inputs();
-    let cb = fmi2CallbackFunctions {
-        // SAFETY: see `logger`: the same registers as the variadic type on these platforms.
-        logger: Some(unsafe {
-            std::mem::transmute::<*const (), unsafe extern "C" fn(*mut c_void, fmi2String, fmi2Status, fmi2String, fmi2String, ...)>(
-                logger as *const (),
-            )
-        }),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
-    };
+    let cb = callbacks();
     let name = CString::new("fuzz").unwrap();
     let guid = CString::new(d.guid.clone()).unwrap();
     let mut c: fmi2Component = std::ptr::null_mut();
@@ -126,7 +173,7 @@ fn run_calls<M: FmuModel>(calls: &[Call], keep: &dyn Fn(usize) -> bool) -> Resul
         if !keep(k) {
             continue;
         }
-        let mut r = Rng::new(call.a ^ call.b.rotate_left(17) ^ call.c.rotate_left(39));
+        let mut r = Draw::new(&call.bytes);
         if errored && r.below(4) != 0 {
             // a master that recovers: reset and initialize again (or restore a state)
             // SAFETY: as below.
@@ -146,13 +193,13 @@ fn run_calls<M: FmuModel>(calls: &[Call], keep: &dyn Fn(usize) -> bool) -> Resul
                 return Err(format!("recovery before call {k}: fmi2Fatal"));
             }
         }
-        let before = MESSAGES.with(|m| m.get());
+        let before = messages();
         let t0 = Instant::now();
         let mut finite_check: Option<Vec<f64>> = None;
         // SAFETY: the instance is created here and used only by these calls; NULL is legal
         // for every entry point (it gets fmi2Error).
         let status: Option<fmi2Status> = unsafe {
-            match call.kind {
+            match call.kind as usize % KINDS {
                 0 => {
                     if !c.is_null() {
                         api::free_instance::<M>(c);
@@ -178,9 +225,7 @@ fn run_calls<M: FmuModel>(calls: &[Call], keep: &dyn Fn(usize) -> bool) -> Resul
                             _ => r.pick(&reals),
                         })
                         .collect();
-                    let v: Vec<f64> = (0..n)
-                        .map(|_| if r.below(3) == 0 { r.pick(&VALUES) } else { (r.next() as f64 / u64::MAX as f64 - 0.5) * 4.0 })
-                        .collect();
+                    let v: Vec<f64> = (0..n).map(|_| if r.below(3) == 0 { r.pick(&VALUES) } else { r.uniform(2.0) }).collect();
                     Some(api::set_real::<M>(c, vr.as_ptr(), n, v.as_ptr()))
                 }
                 5 => {
@@ -255,7 +300,7 @@ fn run_calls<M: FmuModel>(calls: &[Call], keep: &dyn Fn(usize) -> bool) -> Resul
             }
         };
         let took = t0.elapsed();
-        if took > CALL_BOUND {
+        if took > call_bound {
             return Err(format!("call {k} ({call:?}) took {took:?}"));
         }
         if let Some(s) = status {
@@ -263,7 +308,7 @@ fn run_calls<M: FmuModel>(calls: &[Call], keep: &dyn Fn(usize) -> bool) -> Resul
             if s == fmi2Status_fmi2Fatal {
                 return Err(format!("call {k} ({call:?}): fmi2Fatal (a caught panic)"));
             }
-            let logged = MESSAGES.with(|m| m.get()) > before;
+            let logged = messages() > before;
             // (a NULL instance has no logger to report with)
             if s != fmi2Status_fmi2OK && !logged && !c.is_null() {
                 return Err(format!("call {k} ({call:?}): status {s} without a log message"));
@@ -281,99 +326,4 @@ fn run_calls<M: FmuModel>(calls: &[Call], keep: &dyn Fn(usize) -> bool) -> Resul
         api::free_instance::<M>(c);
     }
     Ok(())
-}
-
-/// In the child: run one case (`FUZZ_CHILD=seed`, optional `FUZZ_KEEP` = the call indices
-/// kept while shrinking), report on stdout, exit 0 when every rule held.
-fn child(seed: u64) -> ! {
-    let calls = case_calls(seed);
-    let keep: Option<Vec<usize>> = std::env::var("FUZZ_KEEP").ok().map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect());
-    let keep_fn = |k: usize| keep.as_ref().is_none_or(|v| v.contains(&k));
-    let r = match seed % 3 {
-        0 => run_calls::<PlantFmu>(&calls, &keep_fn),
-        1 => run_calls::<ControllerFmu>(&calls, &keep_fn),
-        _ => run_calls::<TrajectoryFmu>(&calls, &keep_fn),
-    };
-    match r {
-        Ok(()) => std::process::exit(0),
-        Err(e) => {
-            if let Ok(path) = std::env::var("FUZZ_OUT") {
-                let _ = std::fs::write(path, &e);
-            }
-            std::process::exit(3)
-        }
-    }
-}
-
-/// Runs one case in a child process; `Err` with what went wrong.
-fn run_child(seed: u64, keep: Option<&[usize]>) -> Result<(), String> {
-    let exe = std::env::current_exe().unwrap();
-    let mut cmd = Command::new(exe);
-    let out_file = std::env::temp_dir().join(format!("amfmu-fuzz-{}-{seed}.txt", std::process::id()));
-    let _ = std::fs::remove_file(&out_file);
-    cmd.args(["--exact", "fuzz_child", "--nocapture", "--test-threads", "1"])
-        .env("FUZZ_CHILD", seed.to_string())
-        .env("FUZZ_OUT", &out_file);
-    if let Some(k) = keep {
-        cmd.env("FUZZ_KEEP", k.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(","));
-    }
-    let mut ch = cmd.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
-    let t0 = Instant::now();
-    loop {
-        if let Some(st) = ch.try_wait().unwrap() {
-            let msg = std::fs::read_to_string(&out_file).unwrap_or_default();
-            let _ = std::fs::remove_file(&out_file);
-            return match st.code() {
-                Some(0) => Ok(()),
-                Some(3) => Err(msg),
-                code => Err(format!("crash: exit {code:?} (a signal if None)")),
-            };
-        }
-        if t0.elapsed() > CASE_LIMIT {
-            let _ = ch.kill();
-            return Err(format!("hang: the case ran past {CASE_LIMIT:?}"));
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
-}
-
-/// The child's entry point (a no-op unless `FUZZ_CHILD` is set).
-#[test]
-fn fuzz_child() {
-    if let Ok(s) = std::env::var("FUZZ_CHILD") {
-        child(s.parse().unwrap());
-    }
-}
-
-#[test]
-fn random_call_sequences_break_no_rule() {
-    if std::env::var("FUZZ_CHILD").is_ok() {
-        return;
-    }
-    let cases: u64 = std::env::var("FUZZ_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(200);
-    let base: u64 = std::env::var("FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
-    let mut failures = Vec::new();
-    let mut calls = 0usize;
-    for seed in base..base + cases {
-        calls += case_calls(seed).len();
-        if let Err(e) = run_child(seed, None) {
-            // shrink: drop calls one at a time while the case still fails
-            let n = case_calls(seed).len();
-            let mut keep: Vec<usize> = (0..n).collect();
-            let mut i = 0;
-            while i < keep.len() {
-                let mut trial = keep.clone();
-                trial.remove(i);
-                if run_child(seed, Some(&trial)).is_err() {
-                    keep = trial;
-                } else {
-                    i += 1;
-                }
-            }
-            let minimal: Vec<Call> = keep.iter().map(|&k| case_calls(seed)[k]).collect();
-            failures.push(format!("seed {seed}: {e}\n  minimal sequence ({} calls): {minimal:?}", minimal.len()));
-        }
-    }
-    println!("fuzz: {cases} cases (seeds {base}..{}), {calls} calls, {} failures", base + cases, failures.len());
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Coverage-guided fuzzing of the FMUs with libFuzzer (docs/fuzzing.md).
+#
+#   bash tools/fuzz.sh build                  every target with coverage counters and AddressSanitizer
+#   bash tools/fuzz.sh run TARGET SECONDS     fuzz TARGET from its committed corpus (log: target/fuzz/logs/TARGET.log)
+#   bash tools/fuzz.sh merge TARGET           minimize what the runs found into fuzz/corpus/TARGET
+#   bash tools/fuzz.sh targets                list the targets
+#
+# The instrumentation flags are cargo-fuzz's; they need nightly features, which the stable
+# toolchain of the set-up enables with RUSTC_BOOTSTRAP=1 (as the win64 build does), so no
+# second toolchain and no cargo-fuzz are needed. libFuzzer itself is compiled by the
+# libfuzzer-sys crate with the system's C++ compiler. The CI slice is the corpus replay test
+# (cargo test -p amfmu-fuzz --test corpus), which needs none of this.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+TARGETS=(urdf fmu_state resource_uri ssd call_sequence)
+TRIPLE=x86_64-unknown-linux-gnu
+OUT=target/fuzz
+BIN="$OUT/$TRIPLE/release"
+
+build() {
+    command -v c++ >/dev/null || { echo "fuzz.sh: libFuzzer needs a C++ compiler (Debian: g++)" >&2; exit 1; }
+    local flags="-Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4"
+    flags+=" -Cllvm-args=-sanitizer-coverage-inline-8bit-counters -Cllvm-args=-sanitizer-coverage-pc-table"
+    flags+=" -Cllvm-args=-sanitizer-coverage-trace-compares --cfg fuzzing -Cdebug-assertions -Coverflow-checks"
+    flags+=" -Zsanitizer=address -Cforce-frame-pointers"
+    # --target: the flags reach the targets and their dependencies, not build scripts
+    RUSTC_BOOTSTRAP=1 RUSTFLAGS="$flags" CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 \
+        CARGO_PROFILE_RELEASE_DEBUG=line-tables-only CARGO_PROFILE_RELEASE_STRIP=none \
+        cargo build --release -p amfmu-fuzz --bins --target "$TRIPLE" --target-dir "$OUT"
+}
+
+check_target() {
+    [[ " ${TARGETS[*]} " == *" $1 "* ]] || { echo "fuzz.sh: unknown target '$1' (targets: ${TARGETS[*]})" >&2; exit 2; }
+    [[ -x "$BIN/$1" ]] || { echo "fuzz.sh: $BIN/$1 is not built (bash tools/fuzz.sh build)" >&2; exit 1; }
+}
+
+case "${1:-}" in
+    build) build ;;
+    targets) printf '%s\n' "${TARGETS[@]}" ;;
+    run)
+        t="${2:?target}"; secs="${3:?seconds}"; check_target "$t"
+        mkdir -p "$OUT/work/$t" "$OUT/artifacts/$t" "$OUT/logs"
+        # new inputs go to the work corpus (first directory); the committed one is read only.
+        # Fork mode with one worker: a finding is saved (artifacts) and the run goes on.
+        ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:symbolize=1 "$BIN/$t" -max_total_time="$secs" -timeout=60 \
+            -rss_limit_mb=4096 -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
+            -artifact_prefix="$OUT/artifacts/$t/" "$OUT/work/$t" "fuzz/corpus/$t" >"$OUT/logs/$t.log" 2>&1 || true
+        grep -E "^#[0-9]+: cov" "$OUT/logs/$t.log" | tail -1
+        echo "findings: $(ls "$OUT/artifacts/$t" | wc -l) in $OUT/artifacts/$t"
+        ;;
+    merge)
+        t="${2:?target}"; check_target "$t"
+        tmp=$(mktemp -d)
+        "$BIN/$t" -merge=1 "$tmp" "fuzz/corpus/$t" "$OUT/work/$t" 2>&1 | tail -2
+        # the committed corpus: the minimized set, named by content
+        rm -f "fuzz/corpus/$t"/*
+        for f in "$tmp"/*; do cp "$f" "fuzz/corpus/$t/$(sha1sum "$f" | cut -c1-16)"; done
+        rm -rf "$tmp"
+        echo "fuzz/corpus/$t: $(ls "fuzz/corpus/$t" | wc -l) inputs, $(du -sh "fuzz/corpus/$t" | cut -f1)"
+        ;;
+    *) sed -n '2,8p' "$0"; exit 2 ;;
+esac

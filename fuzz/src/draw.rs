@@ -10,14 +10,14 @@ impl Rng {
     pub fn new(seed: u64) -> Rng {
         Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
     }
-    pub fn next(&mut self) -> u64 {
+    pub fn word(&mut self) -> u64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;
         self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
     }
     pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
+        (self.word() % n as u64) as usize
     }
     pub fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
         xs[self.below(xs.len())]
@@ -43,7 +43,7 @@ impl<'a> Draw<'a> {
     }
 
     /// A 64-bit word: eight bytes (little-endian) while they last.
-    pub fn next(&mut self) -> u64 {
+    pub fn word(&mut self) -> u64 {
         match self.bytes.get(self.pos..self.pos + 8) {
             Some(b) => {
                 self.pos += 8;
@@ -51,7 +51,7 @@ impl<'a> Draw<'a> {
             }
             None => {
                 self.pos = self.bytes.len();
-                self.rng.next()
+                self.rng.word()
             }
         }
     }
@@ -72,7 +72,7 @@ impl<'a> Draw<'a> {
 
     /// A value in [−r, r].
     pub fn uniform(&mut self, r: f64) -> f64 {
-        (self.next() as f64 / u64::MAX as f64 - 0.5) * 2.0 * r
+        (self.word() as f64 / u64::MAX as f64 - 0.5) * 2.0 * r
     }
 }
 
@@ -85,10 +85,10 @@ mod tests {
         let b = [7u8, 1, 2, 3, 4, 5, 6, 7, 8, 200];
         let mut d = Draw::new(&b);
         assert_eq!(d.below(5), 2);
-        assert_eq!(d.next(), u64::from_le_bytes([1, 2, 3, 4, 5, 6, 7, 8]));
+        assert_eq!(d.word(), u64::from_le_bytes([1, 2, 3, 4, 5, 6, 7, 8]));
         assert_eq!(d.below(1000), 200);
         // exhausted: the generator, reproducibly
-        let (x, y) = (d.next(), Draw::new(&b).rng.next());
+        let (x, y) = (d.word(), Draw::new(&b).rng.word());
         assert_eq!(x, y);
         assert!(Draw::new(&[]).below(3) < 3);
     }

@@ -139,7 +139,7 @@ pub fn payload(state: &[u8]) -> &[u8] {
 fn check_model<M: FmuModel>(form: u8, rest: &[u8]) {
     let fmu = Running::<M>::new();
     let genuine = fmu.serialize();
-    let bytes = if form % 2 == 0 { rest.to_vec() } else { wrap(&genuine, rest) };
+    let bytes = if form.is_multiple_of(2) { rest.to_vec() } else { wrap(&genuine, rest) };
     let before = messages();
     let st = fmu.restore(&bytes);
     check_status(st, before, "fmi2DeSerializeFMUstate + fmi2SetFMUstate");

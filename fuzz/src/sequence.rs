@@ -104,7 +104,7 @@ pub fn case_calls(seed: u64) -> Vec<Call> {
     let call = |kind: usize, r: &mut Rng| {
         let mut bytes = [0u8; CALL_BYTES];
         for c in bytes.chunks_mut(8) {
-            c.copy_from_slice(&r.next().to_le_bytes()[..c.len()]);
+            c.copy_from_slice(&r.word().to_le_bytes()[..c.len()]);
         }
         Call { kind: kind as u8, bytes }
     };

@@ -32,13 +32,11 @@ pub fn check(data: &[u8]) {
     let scale = (d.m.norm() * a.norm() + (d.c * x.v).norm() + d.g.norm()).max(f64::MIN_POSITIVE);
     assert!(tau.iter().all(|v| v.is_finite()), "RNEA not finite: {tau}");
     assert!((tau - terms).norm() <= 1e-9 * scale, "RNEA {tau} differs from M a + C v + g {terms}");
-    match forward_dynamics(&model, &mut d, &x, &tau, &[]) {
-        Ok(back) => {
-            assert!(back.iter().all(|v| v.is_finite()), "ABA not finite: {back}");
-            let mut again = Nv::zeros();
-            rnea(&model, &mut d, &back, &mut again);
-            assert!((again - tau).norm() <= 1e-8 * scale.max(d.m.norm() * back.norm()), "RNEA(ABA(tau)) = {again}, tau = {tau}");
-        }
-        Err(_) => {} // a singular articulated inertia, reported as such
+    // (an Err is a singular articulated inertia, reported as such)
+    if let Ok(back) = forward_dynamics(&model, &mut d, &x, &tau, &[]) {
+        assert!(back.iter().all(|v| v.is_finite()), "ABA not finite: {back}");
+        let mut again = Nv::zeros();
+        rnea(&model, &mut d, &back, &mut again);
+        assert!((again - tau).norm() <= 1e-8 * scale.max(d.m.norm() * back.norm()), "RNEA(ABA(tau)) = {again}, tau = {tau}");
     }
 }

@@ -108,6 +108,11 @@ class Fmu:
         st = self.lib.fmi2GetReal(c, vrs, n, out)
         return st, list(out)
 
+    def set_integer(self, c, names, values):
+        n = len(names)
+        vrs = (C.c_uint * n)(*[self.vr(x) for x in names])
+        return self.lib.fmi2SetInteger(c, vrs, n, (C.c_int * n)(*values))
+
     def set_boolean(self, c, names, values):
         n = len(names)
         vrs = (C.c_uint * n)(*[self.vr(x) for x in names])

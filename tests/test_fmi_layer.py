@@ -136,7 +136,7 @@ def test_nan_and_inf_inputs_are_refused_naming_the_variable(fmu, bad):
 def test_invalid_parameters_are_refused(fmu):
     c = fmu.instantiate("params")
     assert fmu.set_real(c, ["T"], [-1.0]) == ERROR
-    assert "for 'T' is outside [0, inf]" in fmu.messages(ERROR)[-1]
+    assert "for 'T' is outside [0, 1000000]" in fmu.messages(ERROR)[-1]
     fmu.lib.fmi2Reset(c)
     assert fmu.lib.fmi2EnterInitializationMode(c) == OK
     assert fmu.set_real(c, ["T"], [0.0]) == OK

@@ -20,3 +20,23 @@ def test_the_readme_fmpy_loop_runs_and_tracks():
     assert out.returncode == 0, out.stderr
     err = ast.literal_eval(out.stdout.strip().splitlines()[-1])
     assert len(err) == 3 and max(abs(e) for e in err) < 1e-3, err
+
+
+def test_the_reliability_table_is_the_fuzzing_results():
+    """The README's fuzzing table is results/fuzzing.json (bash tools/fuzz.sh report), every
+    target's run at least 30 minutes and its committed corpus the size the table says."""
+    import json
+
+    results = json.loads((ROOT / "results" / "fuzzing.json").read_text())
+    text = (ROOT / "README.md").read_text()
+    table = text.split("<!-- fuzzing-table -->", 1)[1].split("<!-- /fuzzing-table -->", 1)[0]
+    rows = [r.strip("|").split("|") for r in table.strip().splitlines()[2:]]
+    assert sorted(c[0].strip().strip("`") for c in rows) == sorted(results) == sorted(
+        p.name for p in (ROOT / "fuzz" / "corpus").iterdir())
+    for cells in rows:
+        name, minutes, execs, _, edges, corpus, findings = (c.strip() for c in cells)
+        r = results[name.strip("`")]
+        assert r["seconds"] >= 1800 and float(minutes.split()[0]) == round(r["seconds"] / 60, 1)
+        assert int(execs.replace(",", "")) == r["executions"] and int(edges.replace(",", "")) == r["edges"]
+        assert int(corpus.replace(",", "")) == r["corpus_committed"] == len(list((ROOT / "fuzz" / "corpus" / name.strip("`")).iterdir()))
+        assert int(findings) == r["crashes"] + r["timeouts"] + r["ooms"]

@@ -186,7 +186,7 @@ def test_the_models_failures_are_rows_and_not_retried(fmu_dir, client, tmp_path)
     o = sweep.run(sweep.parse(spec), out, fmu_dir=fmu_dir, client=client, quiet=True, plots=False)
     assert (o.computed, o.retried, o.failed, o.errors, o.rows) == (3, 0, 0, 2, 3)
     errors = {r["variant"]: r["error"] for r in pq.read_table(out / "results.parquet").to_pylist()}
-    assert errors["ok"] is None and "outside its [min, max]" in errors["substeps 0"]
+    assert errors["ok"] is None and "value 0 for 'integrator.substeps' is outside [1, 100000]" in errors["substeps 0"]
     assert errors["negative mass"].startswith("ValueError: heli_mass_scale must be > 0")
     assert sweep.run(sweep.parse(spec), out, fmu_dir=fmu_dir, quiet=True, plots=False).computed == 0
 

@@ -4,6 +4,7 @@
 #   bash tools/fuzz.sh build                  every target with coverage counters and AddressSanitizer
 #   bash tools/fuzz.sh run TARGET SECONDS     fuzz TARGET from its committed corpus (log: target/fuzz/logs/TARGET.log)
 #   bash tools/fuzz.sh merge TARGET           minimize what the runs found into fuzz/corpus/TARGET
+#   bash tools/fuzz.sh report                 results/fuzzing.json from the runs' logs (the README's table)
 #   bash tools/fuzz.sh targets                list the targets
 #
 # The instrumentation flags are cargo-fuzz's; they need nightly features, which the stable
@@ -59,5 +60,37 @@ case "${1:-}" in
         rm -rf "$tmp"
         echo "fuzz/corpus/$t: $(ls "fuzz/corpus/$t" | wc -l) inputs, $(du -sh "fuzz/corpus/$t" | cut -f1)"
         ;;
-    *) sed -n '2,8p' "$0"; exit 2 ;;
+    report)
+        python3 - "$OUT" "${TARGETS[@]}" <<'PY'
+import json, re, sys
+from pathlib import Path
+out, targets = Path(sys.argv[1]), sys.argv[2:]
+rows = {}
+for t in targets:
+    log = out / "logs" / f"{t}.log"
+    status = [line for line in log.read_text(errors="replace").splitlines() if re.match(r"#\d+: cov", line)] if log.exists() else []
+    if not status:
+        continue
+    m = re.match(r"#(\d+): cov: (\d+) ft: (\d+) corp: (\d+) .* oom/timeout/crash: (\d+)/(\d+)/(\d+) time: (\d+)s", status[-1])
+    execs, cov, ft, corp, oom, timeout, crash, secs = map(int, m.groups())
+    rows[t] = {"seconds": secs, "executions": execs, "exec_per_s": round(execs / max(secs, 1), 1), "edges": cov,
+               "features": ft, "corpus_found": corp, "corpus_committed": len(list(Path("fuzz/corpus", t).iterdir())),
+               "crashes": crash, "timeouts": timeout, "ooms": oom}
+Path("results").mkdir(exist_ok=True)
+Path("results/fuzzing.json").write_text(json.dumps(rows, indent=1) + "\n")
+# the README's table, between its markers
+lines = ["| target | time | executions | exec/s | edges | corpus (minimized) | findings |", "|---|---|---|---|---|---|---|"]
+for t, r in rows.items():
+    lines.append(f"| `{t}` | {r['seconds'] / 60:.1f} min | {r['executions']:,} | {r['exec_per_s']:,.0f} | {r['edges']:,} | "
+                 f"{r['corpus_committed']:,} | {r['crashes'] + r['timeouts'] + r['ooms']} |")
+readme = Path("README.md")
+text = readme.read_text()
+head, rest = text.split("<!-- fuzzing-table -->\n", 1)
+_, tail = rest.split("<!-- /fuzzing-table -->", 1)
+readme.write_text(head + "<!-- fuzzing-table -->\n" + "\n".join(lines) + "\n<!-- /fuzzing-table -->" + tail)
+for t, r in rows.items():
+    print(t, r)
+PY
+        ;;
+    *) sed -n '2,9p' "$0"; exit 2 ;;
 esac

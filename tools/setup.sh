@@ -68,6 +68,15 @@ fi
 # will use >= the rust-version (too old: upgraded as root, else the command), wine >= 8.0.
 # Neither AMFMU_WIN64 nor AMFMU_PLATFORMS set: the packager builds win64 when it finds a
 # toolchain, so a toolchain that is there is checked the same way.
+# a C++ compiler: the fuzz crate's libFuzzer is compiled from its C++ sources (libfuzzer-sys)
+if ! command -v c++ >/dev/null 2>&1; then
+  if amfmu_is_root; then
+    amfmu_apt_install "a C++ compiler, for libFuzzer (the fuzz crate)" g++ || exit 1
+  else
+    echo "setup: no C++ compiler (c++), which the fuzz crate's libFuzzer needs: sudo apt-get install g++" >&2
+    exit 1
+  fi
+fi
 win64_mode=auto
 case "${AMFMU_PLATFORMS:-}" in
   *win64*) win64_mode=check ;;

@@ -2,7 +2,7 @@
 //! own part ([`FmuModel::save`]) in a self-describing buffer (magic, [`STATE_VERSION`], the
 //! GUID, the payload, its FNV-1a checksum); a restored state is validated as a set would be.
 
-use crate::instance::{Instance, Phase, R};
+use crate::instance::{Instance, Num, Phase, R};
 use crate::model::FmuModel;
 use crate::values::{Reader, Values, Writer};
 use model_description::VarType;
@@ -85,10 +85,11 @@ impl<M: FmuModel> Instance<M> {
             }
             if v.min.is_some_and(|lo| x < lo) || v.max.is_some_and(|hi| x > hi) {
                 return Err(format!(
-                    "{func}: FMU state has '{}' = {x}, outside [{}, {}]",
+                    "{func}: FMU state has '{}' = {}, outside [{}, {}]",
                     v.name,
-                    v.min.unwrap_or(f64::NEG_INFINITY),
-                    v.max.unwrap_or(f64::INFINITY)
+                    Num(x),
+                    Num(v.min.unwrap_or(f64::NEG_INFINITY)),
+                    Num(v.max.unwrap_or(f64::INFINITY))
                 ));
             }
         }

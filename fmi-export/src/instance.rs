@@ -59,7 +59,7 @@ pub struct Instance<M: FmuModel> {
 
 /// A number in a message: as Rust writes it between 1e-4 and 1e15 in magnitude (and 0),
 /// in exponent form outside (not 1e308 as its 309 digits).
-struct Num(f64);
+pub(crate) struct Num(pub(crate) f64);
 
 impl std::fmt::Display for Num {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -279,7 +279,12 @@ impl<M: FmuModel> Instance<M> {
             let v = self.check_set(F, *vr, VarType::Integer)?;
             let xf = *x as f64;
             if v.min.is_some_and(|lo| xf < lo) || v.max.is_some_and(|hi| xf > hi) {
-                return Err(format!("{F}: value {x} for '{}' is outside its [min, max]", v.name));
+                return Err(format!(
+                    "{F}: value {x} for '{}' is outside [{}, {}]",
+                    v.name,
+                    Num(v.min.unwrap_or(f64::NEG_INFINITY)),
+                    Num(v.max.unwrap_or(f64::INFINITY))
+                ));
             }
         }
         for (vr, x) in vrs.iter().zip(vals) {

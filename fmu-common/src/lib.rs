@@ -42,6 +42,20 @@ pub struct RobotVrs {
     pub gravity: Vr,
 }
 
+/// Upper bounds of the parameters' physical ranges shared by the plant and the controller
+/// (generous: a helicopter of a few hundred kilograms, rotors and arms far past the LWR's):
+/// joint armature, kg m²;
+pub const ARMATURE_MAX: f64 = 100.0;
+/// thrust limits, N (Table I: 0 .. 1200 N);
+pub const THRUST_BOUND: f64 = 1e5;
+/// body and joint torque limits, N m (Table I: 50 .. 200 N m).
+pub const TORQUE_BOUND: f64 = 1e4;
+/// Longest time constant or step a parameter may give, s.
+pub const TIME_CONSTANT_MAX: f64 = 100.0;
+/// Bound on a point in time a parameter gives (a waypoint, a wrench window's edges), s:
+/// 11.6 days of simulated time.
+pub const TIME_BOUND: f64 = 1e6;
+
 pub fn add_robot(t: &mut Table) -> RobotVrs {
     let robot_description = t.add(
         Var::string("robotDescription")
@@ -54,6 +68,7 @@ pub fn add_robot(t: &mut Table) -> RobotVrs {
             .parameter()
             .unit("kg.m2")
             .min(0.0)
+            .max(ARMATURE_MAX)
             .describe("Reflected rotor inertia added to each joint's diagonal of M (the same in plant and controller)"),
         &[dynamics::DEFAULT_ARMATURE; 7],
     );
@@ -118,12 +133,13 @@ pub struct LimitVrs {
 }
 
 pub fn add_limits(t: &mut Table) -> LimitVrs {
-    let par = |n: &str, u: &str, d: &str| Var::real(n).parameter().unit(u).min(0.0).describe(d);
+    let par = |n: &str, u: &str, d: &str, max: f64| Var::real(n).parameter().unit(u).min(0.0).max(max).describe(d);
     LimitVrs {
-        thrust_min: t.add(par("limits.thrustMin", "N", "Minimum thrust (Table I)").start(scenario::THRUST_MIN)),
-        thrust_max: t.add(par("limits.thrustMax", "N", "Maximum thrust (Table I)").start(scenario::THRUST_MAX)),
-        torque: t.add_vector(par("limits.torque", "N.m", "Maximum |body torque| per axis (Table I)"), &[scenario::TORQUE_MAX; 3]),
-        tau: t.add_vector(par("limits.tau", "N.m", "Maximum |joint torque| (Table I)"), &scenario::TAU_MAX),
+        thrust_min: t.add(par("limits.thrustMin", "N", "Minimum thrust (Table I)", THRUST_BOUND).start(scenario::THRUST_MIN)),
+        thrust_max: t.add(par("limits.thrustMax", "N", "Maximum thrust (Table I)", THRUST_BOUND).start(scenario::THRUST_MAX)),
+        torque: t
+            .add_vector(par("limits.torque", "N.m", "Maximum |body torque| per axis (Table I)", TORQUE_BOUND), &[scenario::TORQUE_MAX; 3]),
+        tau: t.add_vector(par("limits.tau", "N.m", "Maximum |joint torque| (Table I)", TORQUE_BOUND), &scenario::TAU_MAX),
     }
 }
 

@@ -6,7 +6,19 @@ use crate::law::ControllerParams;
 use crate::sampling::HOLD_STEPS;
 use fmi_export::model_description::{variables, Var, Vr};
 use fmu_common::reference::{PaperVrs, ReferenceVrs};
-use fmu_common::{add_limits, add_robot, CommandVrs, LimitVrs, RobotVrs, Side, StateVrs};
+use fmu_common::{add_limits, add_robot, CommandVrs, LimitVrs, RobotVrs, Side, StateVrs, THRUST_BOUND, TIME_CONSTANT_MAX};
+
+/// Upper bounds of the gains' physical ranges (generous: Table II's gains are 10 to 1e3 times
+/// smaller; the sweeps go to an attitude bandwidth of 60 rad/s, k_R = 3600 N m):
+/// stiffnesses K_x (N/m) and k_R (N m);
+pub const STIFFNESS_MAX: f64 = 1e7;
+/// dampings D_x (N s/m), k_omega and K_z (N m s/rad);
+pub const DAMPING_MAX: f64 = 1e6;
+/// rates K_y and the observer's bandwidth, 1/s;
+pub const RATE_GAIN_MAX: f64 = 1e5;
+/// the desired attitude inertia Λ̄2, kg m² (it is inverted: bounded away from 0).
+pub const INERTIA_MIN: f64 = 1e-6;
+pub const INERTIA_MAX: f64 = 1e4;
 
 const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
@@ -22,18 +34,18 @@ variables! {
         let traj_inputs: Vec<Vr> = traj.all();
         let par = |n: &str, u: &str, desc: &str| Var::real(n).parameter().unit(u).describe(desc);
         let diag3 = |m: &nalgebra::Matrix3<f64>| [m[(0, 0)], m[(1, 1)], m[(2, 2)]];
-        pub kx: Vr = t.add_vector(par("Kx", "N/m", "CoM stiffness K_x (diagonal), eq (10)").min(0.0), &diag3(&d.com.kx));
-        pub dx: Vr = t.add_vector(par("Dx", "N.s/m", "CoM damping D_x (diagonal), eq (10)").min(0.0), &diag3(&d.com.dx));
-        pub k_r: Vr = t.add(par("kR", "N.m", "Attitude gain k_R, eq (16)").min(0.0).start(d.attitude.k_r));
-        pub k_w: Vr = t.add(par("kOmega", "N.m.s/rad", "Angular-rate gain k_omega, eq (16)").min(0.0).start(d.attitude.k_w));
+        pub kx: Vr = t.add_vector(par("Kx", "N/m", "CoM stiffness K_x (diagonal), eq (10)").min(0.0).max(STIFFNESS_MAX), &diag3(&d.com.kx));
+        pub dx: Vr = t.add_vector(par("Dx", "N.s/m", "CoM damping D_x (diagonal), eq (10)").min(0.0).max(DAMPING_MAX), &diag3(&d.com.dx));
+        pub k_r: Vr = t.add(par("kR", "N.m", "Attitude gain k_R, eq (16)").min(0.0).max(STIFFNESS_MAX).start(d.attitude.k_r));
+        pub k_w: Vr = t.add(par("kOmega", "N.m.s/rad", "Angular-rate gain k_omega, eq (16)").min(0.0).max(DAMPING_MAX).start(d.attitude.k_w));
         pub lambda_bar: Vr = t.add_vector(
-                par("LambdaBar2", "kg.m2", "Desired attitude inertia (diagonal, > 0), eq (16)").min(0.0),
+                par("LambdaBar2", "kg.m2", "Desired attitude inertia (diagonal, > 0), eq (16)").min(INERTIA_MIN).max(INERTIA_MAX),
                 &diag3(&d.attitude.lambda_bar),
             );
         pub ky: Vr = t
-                .add_vector(par("Ky", "1/s", "Task error gains K_y (diagonal: position, orientation, q3), eq (18)").min(0.0), d.task.ky.as_slice());
+                .add_vector(par("Ky", "1/s", "Task error gains K_y (diagonal: position, orientation, q3), eq (18)").min(0.0).max(RATE_GAIN_MAX), d.task.ky.as_slice());
         let kz_diag: Vec<f64> = (0..7).map(|k| d.task.kz[(k, k)]).collect();
-        pub kz: Vr = t.add_vector(par("Kz", "N.m.s/rad", "Task velocity gains K_z (diagonal), eq (19)").min(0.0), &kz_diag);
+        pub kz: Vr = t.add_vector(par("Kz", "N.m.s/rad", "Task velocity gains K_z (diagonal), eq (19)").min(0.0).max(DAMPING_MAX), &kz_diag);
         pub limits: LimitVrs = add_limits(&mut t);
         pub saturate: Vr = t.add(Var::boolean("saturate").parameter().start_bool(d.saturate).describe("Saturate the commands to the limits"));
         /// `reference.*`: the constants of the paper's reference (27)-(33) (same names as a Trajectory FMU's).
@@ -44,20 +56,22 @@ variables! {
                  of a communication point go with the state of that point, and a prediction (sampling.predict) carries them to \
                  its time through the samples of the last two input times. false: the reference.* constants above",
             ));
-        pub cond_max: Vr = t.add(par("guard.condMax", "1", "cond(J3) above which a damped inverse replaces J3^-1 (Assumption 1)").min(1.0).start(d.cond_max));
-        pub thrust_floor: Vr = t.add(par("guard.thrustFloor", "N", "Floor on |f_d| (Assumption 2)").min(0.0).start(d.thrust_floor));
+        pub cond_max: Vr = t.add(par("guard.condMax", "1", "cond(J3) above which a damped inverse replaces J3^-1 (Assumption 1)").min(1.0).max(1e16).start(d.cond_max));
+        pub thrust_floor: Vr = t.add(par("guard.thrustFloor", "N", "Floor on |f_d| (Assumption 2)").min(0.0).max(THRUST_BOUND).start(d.thrust_floor));
         pub robot: RobotVrs = add_robot(&mut t);
         pub robust_lag: Vr = t.add(
                 par("robust.lagTimeConstant", "s", "Beyond the paper: time constant of the thrust/torque lag to compensate (0 = off)")
                     .min(0.0)
+                    .max(TIME_CONSTANT_MAX)
                     .start(d.robust.lag_time_constant),
             );
         pub robust_observer: Vr = t.add(
                 par("robust.observerGain", "1/s", "Beyond the paper: bandwidth of the base-torque momentum observer (0 = off)")
                     .min(0.0)
+                    .max(RATE_GAIN_MAX)
                     .start(d.robust.observer_gain),
             );
-        pub robust_sample_time: Vr = t.add(par("robust.sampleTime", "s", "Communication step the lag inversion assumes").min(1e-9).start(d.sample_time));
+        pub robust_sample_time: Vr = t.add(par("robust.sampleTime", "s", "Communication step the lag inversion assumes").min(1e-9).max(TIME_CONSTANT_MAX).start(d.sample_time));
         pub predict: Vr = t.add(Var::boolean("sampling.predict").parameter().start_bool(d.predict).describe(
                 "When the outputs are read at a later communication point than the inputs were set (masters that exchange after \
                  every FMU stepped: Jacobi), predict the state to the current time with the controller's model under the commands \
@@ -67,6 +81,7 @@ variables! {
         pub predict_max_step: Vr = t.add(
                 par("sampling.maxStep", "s", "Largest RK4 substep of the prediction (as the plant's integrator.maxStep)")
                     .min(1e-9)
+                    .max(TIME_CONSTANT_MAX)
                     .start(d.predict_max_step),
             );
         pub correct_prediction: Vr = t.add(Var::boolean("sampling.correctPrediction").parameter().start_bool(d.correct_prediction).describe(

@@ -35,10 +35,13 @@ fn a_singular_j3_reports_a_finite_condition_number() {
 #[test]
 fn an_extreme_lag_time_constant_is_refused_naming_it() {
     let r = vrs();
+    // its range is [0, 100] s; relative to the step it is bounded by 1e6 x robust.sampleTime
     let e = instance(&[(r.robust_lag, 1e14)]).err().expect("refused");
-    assert!(e.contains("robust.lagTimeConstant = 100000000000000 s") && e.contains("robust.sampleTime"), "{e}");
+    assert!(e.contains("value 100000000000000 for 'robust.lagTimeConstant' is outside [0, 100]"), "{e}");
+    let e = instance(&[(r.robust_sample_time, 1e-7), (r.robust_lag, 100.0)]).err().expect("refused");
+    assert!(e.contains("robust.lagTimeConstant = 100 s") && e.contains("robust.sampleTime"), "{e}");
     // at the bound it runs, every output finite
-    let mut ctl = instance(&[(r.robust_lag, 1e3)]).unwrap();
+    let mut ctl = instance(&[(r.robust_lag, 100.0)]).unwrap();
     for k in 0..5 {
         let mut out = [0.0; 11];
         ctl.get_real(&r.commands.all(), &mut out).unwrap();

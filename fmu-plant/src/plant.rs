@@ -226,21 +226,29 @@ impl Plant {
         let mut x = self.x;
         for i in 0..n {
             let t0 = i as f64 * dt;
+            // a stage that overflowed is named as such (ABA would fail on it as on a singular
+            // mass matrix, which is not the cause)
+            let overflow = || format!("the state became non-finite within the substep from t + {t0} s: the accelerations overflowed");
             x = rk4_step_timed(&x, dt, |tau, s| {
+                if !s.is_finite() {
+                    return Err(overflow());
+                }
                 let fresh = std::mem::take(&mut current);
+                let singular = |_| {
+                    "the mass matrix is not positive definite at this state (the robot's inertia: robotDescription, armature)".to_string()
+                };
                 if !lagged {
-                    return Self::accel(model, data, hr, s, &a, fresh);
+                    return Self::accel(model, data, hr, s, &a, fresh).map_err(singular);
                 }
                 let mut ai = a;
                 ai.thrust = lag_value(y0[0], target[0], tc[0], t0 + tau);
                 for k in 0..3 {
                     ai.torque[k] = lag_value(y0[1 + k], target[1 + k], tc[1 + k], t0 + tau);
                 }
-                Self::accel(model, data, hr, s, &ai, fresh)
-            })
-            .map_err(|_| "the mass matrix is not positive definite".to_string())?;
+                Self::accel(model, data, hr, s, &ai, fresh).map_err(singular)
+            })?;
             if !x.is_finite() {
-                return Err("the state became non-finite".into());
+                return Err(overflow());
             }
         }
         self.x = x;

@@ -4,7 +4,12 @@
 
 use dynamics::scenario;
 use fmi_export::model_description::{variables, Var, Vr};
-use fmu_common::{add_limits, add_robot, CommandVrs, LimitVrs, RobotVrs, Side, StateVrs};
+use fmu_common::{add_limits, add_robot, CommandVrs, LimitVrs, RobotVrs, Side, StateVrs, TIME_CONSTANT_MAX};
+
+/// Rotor spin inertia bound, kg m² (scenario.md: 0.25 kg m²).
+pub const ROTOR_INERTIA_MAX: f64 = 100.0;
+/// Rotor spin speed bound, rad/s (scenario.md: 100 rad/s; ~95,000 rpm).
+pub const ROTOR_SPEED_MAX: f64 = 1e4;
 
 const I3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
@@ -26,7 +31,8 @@ variables! {
             par("base0.position", "m", "Initial base origin, world frame").min(-1e6).max(1e6),
             &scenario::HOVER_BASE_POSITION,
         );
-        pub base0_r: Vr = t.add_matrix(par("base0.R", "1", "Initial base rotation body -> world (must be a rotation)"), &I3);
+        let entry = 1.0 + fmu_common::ROTATION_TOLERANCE;
+        pub base0_r: Vr = t.add_matrix(par("base0.R", "1", "Initial base rotation body -> world (must be a rotation)").min(-entry).max(entry), &I3);
         pub base0_velocity: Vr = t.add_vector(par("base0.velocity", "m/s", "Initial base linear velocity, body frame").min(-1e3).max(1e3), &[0.0; 3]);
         pub base0_omega: Vr = t.add_vector(par("base0.omega", "rad/s", "Initial base angular velocity, body frame").min(-1e3).max(1e3), &[0.0; 3]);
         pub q0: Vr = t.add_vector(par("q0", "rad", "Initial joint angles").min(-1e3).max(1e3), &scenario::hover_q());
@@ -44,18 +50,31 @@ variables! {
             let n = format!("rotor{}", k + 1);
             let sign = if k == 0 { 1.0 } else { -1.0 };
             (
-                t.add(par(&format!("{n}.inertia"), "kg.m2", "Rotor spin inertia").min(0.0).start(scenario::ROTOR_INERTIA)),
-                t.add(par(&format!("{n}.speed"), "rad/s", "Rotor spin speed about its axis").start(sign * scenario::ROTOR_SPEED)),
-                t.add_vector(par(&format!("{n}.axis"), "1", "Rotor spin axis, body frame (normalised)"), &scenario::rotor_axis(k)),
+                t.add(par(&format!("{n}.inertia"), "kg.m2", "Rotor spin inertia").min(0.0).max(ROTOR_INERTIA_MAX).start(scenario::ROTOR_INERTIA)),
+                t.add(
+                    par(&format!("{n}.speed"), "rad/s", "Rotor spin speed about its axis")
+                        .min(-ROTOR_SPEED_MAX)
+                        .max(ROTOR_SPEED_MAX)
+                        .start(sign * scenario::ROTOR_SPEED),
+                ),
+                t.add_vector(
+                    par(&format!("{n}.axis"), "1", "Rotor spin axis, body frame (normalised; a direction's components, in [-1, 1])").min(-1.0).max(1.0),
+                    &scenario::rotor_axis(k),
+                ),
             )
         });
         pub rotor_inertia: [Vr; 2] = rotors.map(|r| r.0);
         pub rotor_speed: [Vr; 2] = rotors.map(|r| r.1);
         pub rotor_axis: [Vr; 2] = rotors.map(|r| r.2);
         pub max_step: Vr =
-            t.add(par("integrator.maxStep", "s", "Largest RK4 substep (a step is split into equal substeps)").min(1e-9).start(1e-3));
+            t.add(par("integrator.maxStep", "s", "Largest RK4 substep (a step is split into equal substeps)").min(1e-9).max(TIME_CONSTANT_MAX).start(1e-3));
         pub substeps: Vr = t.add(
-            Var::integer("integrator.substeps").parameter().min(1.0).max(1e6).start_int(1).describe("Minimum RK4 substeps per communication step"),
+            Var::integer("integrator.substeps")
+                .parameter()
+                .min(1.0)
+                .max(dynamics::rk4::MAX_SUBSTEPS)
+                .start_int(1)
+                .describe("Minimum RK4 substeps per communication step (at most the per-step bound)"),
         );
         let lag = |n: &str, d: &str| {
             par(n, "s", &format!("Time constant T of the first-order actuator lag T dy/dt = u - y on {d} (0: no lag); the lag starts at the clamped input of the first step"))

@@ -105,3 +105,15 @@ fn inputs_are_clamped_to_table_one() {
     let (_, c) = plant.clamp(&Inputs { thrust: -1.0, ..Default::default() });
     assert!(c.thrust && !c.torque && !c.tau);
 }
+
+/// A state whose accelerations overflow within a substep is reported as that, not as a
+/// singular mass matrix (which ABA would also say of a non-finite state).
+#[test]
+fn an_overflowing_step_names_the_overflow_not_the_mass_matrix() {
+    let mut x = moving_state();
+    x.v[8] = 1e160; // joint 3's rate: the Coriolis terms go as its square
+    let mut plant = Plant::new(model(9.81), PlantParams::default(), x);
+    let e = plant.step(&Inputs::default(), 1e-3).unwrap_err();
+    assert!(e.contains("the state became non-finite within the substep from t + 0 s: the accelerations overflowed"), "{e}");
+    assert!(!e.contains("mass matrix"), "{e}");
+}

@@ -13,7 +13,7 @@ use trajectory::{parse_csv, Waypoint, WaypointTrajectory, V3};
 /// Number of waypoint parameter slots (more waypoints: `waypoints.file`).
 pub const SLOTS: usize = 16;
 /// Bounds of a slot's time (s), position coordinates (m) and heading (rad).
-pub const TIME_BOUND: f64 = 1e6;
+pub use fmu_common::TIME_BOUND;
 pub const POSITION_BOUND: f64 = 1e6;
 pub const HEADING_BOUND: f64 = 1e3;
 

@@ -18,6 +18,7 @@ pub const WINDOWS: usize = 8;
 pub const EDGE_TOLERANCE: f64 = 1e-9;
 /// Bound on every force (N) and moment (N.m) component: the sum of all windows stays finite.
 pub const WRENCH_MAX: f64 = 1e9;
+use fmu_common::TIME_BOUND;
 
 /// Value references of one window's parameters (`force`, `moment`: first of three).
 #[derive(Clone, Copy, Debug)]
@@ -44,8 +45,8 @@ impl WindowVrs {
                     .start_int(0)
                     .describe(&format!("Window {k}: what its wrench acts on: 0 = off, 1 = base, 2 = end-effector")),
             ),
-            start: t.add(par("start", "s", "time from which it is active (inclusive)")),
-            stop: t.add(par("stop", "s", "time from which it is no longer active (exclusive, >= start)")),
+            start: t.add(par("start", "s", "time from which it is active (inclusive)").min(-TIME_BOUND).max(TIME_BOUND)),
+            stop: t.add(par("stop", "s", "time from which it is no longer active (exclusive, >= start)").min(-TIME_BOUND).max(TIME_BOUND)),
             force: t.add_vector(wrench("force", "N", "force on the target while active, world frame"), &[0.0; 3]),
             moment: t.add_vector(wrench("moment", "N.m", "moment on the target while active, world frame"), &[0.0; 3]),
         }

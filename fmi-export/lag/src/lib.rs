@@ -10,12 +10,15 @@ variables! {
     /// Value references, in declaration order.
     pub struct Vrs in tab {
         pub u: Vr = tab.add(Var::real("u").input().unit("1").start(0.0).describe("Input"));
-        pub t: Vr = tab.add(Var::real("T").parameter().unit("s").min(0.0).start(0.5).describe("Time constant (> 0)"));
-        pub y0: Vr = tab.add(Var::real("y0").parameter().unit("1").start(0.0).describe("Initial output"));
-        pub k: Vr = tab.add(Var::real("k").tunable().unit("1").start(1.0).describe("Gain of the output ky (tunable)"));
+        pub t: Vr = tab.add(Var::real("T").parameter().unit("s").min(0.0).max(1e6).start(0.5).describe("Time constant (> 0)"));
+        pub y0: Vr = tab.add(Var::real("y0").parameter().unit("1").min(-1e6).max(1e6).start(0.0).describe("Initial output"));
+        pub k: Vr = tab.add(Var::real("k").tunable().unit("1").min(-1e6).max(1e6).start(1.0).describe("Gain of the output ky (tunable)"));
         pub label: Vr = tab.add(Var::string("label").parameter().start_str("lag").describe("A free text, echoed in the log"));
         pub panic_on_step: Vr =
             tab.add(Var::boolean("testPanicOnStep").tunable().start_bool(false).describe("Test hook: panic inside fmi2DoStep"));
+        pub nan_output: Vr = tab.add(
+            Var::boolean("testNonFiniteOutput").tunable().start_bool(false).describe("Test hook: the output ky is NaN (the FMI layer must refuse it)"),
+        );
         pub y: Vr = tab.add(Var::real("y").output().unit("1").describe("Lag output (no direct feedthrough)"));
         pub e: Vr = tab.add(Var::real("e").output().unit("1").depends_on(&[u]).describe("Error u - y (direct feedthrough of u)"));
         pub ky: Vr = tab.add(Var::real("ky").output().unit("1").describe("k * y"));
@@ -36,7 +39,7 @@ impl Lag {
         let r = vrs();
         v.real[r.y] = self.y;
         v.real[r.e] = v.real[r.u] - self.y;
-        v.real[r.ky] = v.real[r.k] * self.y;
+        v.real[r.ky] = if v.boolean[r.nan_output] { f64::NAN } else { v.real[r.k] * self.y };
         v.integer[r.steps] = self.steps;
     }
 }

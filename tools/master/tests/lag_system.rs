@@ -300,7 +300,7 @@ fn a_bad_system_gets_an_error_that_names_what_is_wrong() {
     let b = component("b", &[], &[]);
     // a parameter value the FMU refuses when set, and one it refuses at initialization
     let e = load_error(d, "negT.ssp", &loop_ssd("-1.0"));
-    assert!(e.starts_with("FirstOrderLag.fmu: cannot set 'T' = -1.0: ") && e.contains("outside [0, inf]"), "{e}");
+    assert!(e.starts_with("FirstOrderLag.fmu: cannot set 'T' = -1.0: ") && e.contains("outside [0, 1000000]"), "{e}");
     let e = run_error(d, "zeroT.ssp", &loop_ssd("0.0"), None);
     assert!(e.starts_with("FirstOrderLag.fmu: initialization failed: ") && e.contains("'T' must be > 0"), "{e}");
     // an unknown parameter

@@ -21,6 +21,7 @@ pub mod gravity;
 pub mod kinematics;
 pub mod lie;
 pub mod model;
+pub mod payload;
 pub mod rk4;
 pub mod rnea;
 pub mod scenario;

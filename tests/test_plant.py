@@ -1,5 +1,6 @@
 """AerialManipulatorPlant through FMI: validation, free fall under fmpy.simulate_fmu,
-trajectories against an independent integration with Pinocchio's aba, and bad parameters."""
+trajectories against an independent integration with Pinocchio's aba (with a payload at the
+end-effector, Pinocchio's appended body), and bad parameters and payloads."""
 import math
 
 import numpy as np
@@ -58,12 +59,18 @@ def dexp_inv(theta, xi):
 
 
 class PinPlant:
-    def __init__(self):
+    """The plant in Pinocchio; a payload (kg, m in the `ee` frame) is a body appended to the
+    end-effector's joint at the `ee` frame's placement (Pinocchio's own composition)."""
+
+    def __init__(self, payload_mass=0.0, payload_com=np.zeros(3)):
         self.model = pin.buildModelFromUrdf(str(URDF), pin.JointModelFreeFlyer())
         self.model.armature[6:] = 0.1
-        self.data = self.model.createData()
         self.ee = self.model.getFrameId("ee")
         self.je = self.model.frames[self.ee].parentJoint
+        if payload_mass > 0:
+            point = pin.Inertia(payload_mass, np.asarray(payload_com, float), np.zeros((3, 3)))
+            self.model.appendBodyToJoint(self.je, point, self.model.frames[self.ee].placement)
+        self.data = self.model.createData()
 
     def accel(self, q, v, u):
         m, d = self.model, self.data
@@ -105,7 +112,8 @@ def random_case(rng, model):
     v = np.concatenate([rng.normal(0, 0.5, 6), rng.normal(0, 0.8, 7)])
     u = {"thrust": rng.uniform(300, 800), "torque": rng.normal(0, 20, 3), "tau": rng.normal(0, 5, 7),
          "base.force": rng.normal(0, 30, 3), "base.moment": rng.normal(0, 5, 3),
-         "ee.force": rng.normal(0, 20, 3), "ee.moment": rng.normal(0, 5, 3)}
+         "ee.force": rng.normal(0, 20, 3), "ee.moment": rng.normal(0, 5, 3),
+         "payload.mass": rng.uniform(0, 10), "payload.com": rng.uniform(-0.25, 0.25, 3)}
     return rng.uniform(-2, 2, 3), R, q, v, u
 
 
@@ -118,8 +126,9 @@ def elements(fmu, values):
 def set_case(fmu, c, p, R, q, v, u):
     fmu.init(c, params=elements(fmu, {"base0.position": p, "base0.R": R, "base0.velocity": v[:3], "base0.omega": v[3:6],
                                       "q0": q, "qd0": v[6:]}))
-    inputs = {"thrust": u["thrust"]}
-    inputs.update(elements(fmu, {k: x for k, x in u.items() if k != "thrust"}))
+    scalars = ("thrust", "payload.mass")
+    inputs = {k: u[k] for k in scalars}
+    inputs.update(elements(fmu, {k: x for k, x in u.items() if k not in scalars}))
     assert set(inputs) == {n for n, v in fmu.vars.items() if v.get("causality") == "input"}  # every input of the plant
     assert fmu.set_real(c, list(inputs), list(inputs.values())) == OK
 
@@ -137,11 +146,11 @@ def read_state(fmu, c):
 @pytest.mark.parametrize("horizon,steps", [(1e-3, 1), (1.0, 1000), (1.0, 1)])
 def test_trajectories_match_pinocchio_aba_with_the_same_rk4(fmu, horizon, steps):
     """(1.0, 1): one 1 s communication step, substepped inside the FMU at 1 ms."""
-    ref = PinPlant()
     rng = np.random.default_rng(int(horizon * 1000) + steps)
     worst = 0.0
     for case in range(5):
-        p, R, q, v, u = random_case(rng, ref.model)
+        p, R, q, v, u = random_case(rng, PinPlant().model)
+        ref = PinPlant(u["payload.mass"], u["payload.com"])
         c = fmu.instantiate(f"traj{case}")
         set_case(fmu, c, p, R, q, v, u)
         h = horizon / steps
@@ -217,3 +226,49 @@ def test_joint_limit_violation_is_flagged_and_logged_once(fmu):
     warnings = [m for m in fmu.messages(WARNING) if "lwr_a7" in m]
     assert len(warnings) == 1 and "reported, not enforced" in warnings[0]
     fmu.lib.fmi2FreeInstance(c)
+
+
+def test_bad_payloads_are_refused_naming_the_input(fmu):
+    """payload.mass in [0, 10] kg and each payload.com component in [-0.5, 0.5] m are refused
+    when set; a payload farther than 0.5 m from the end-effector point fails the step."""
+    for names, values, message in [
+        (["payload.mass"], [10.5], "value 10.5 for 'payload.mass' is outside [0, 10]"),
+        (["payload.mass"], [-1.0], "value -1 for 'payload.mass' is outside [0, 10]"),
+        (["payload.com[2]"], [-0.6], "value -0.6 for 'payload.com[2]' is outside [-0.5, 0.5]"),
+        (["payload.mass", "payload.com[1]", "payload.com[2]"], [2.0, 0.4, 0.4],
+         "input payload.com is 0.5657 m from the end-effector point, more than 0.5 m"),
+    ]:
+        c = fmu.instantiate("payload")
+        fmu.init(c)
+        st = fmu.set_real(c, names, values)
+        if st == OK:
+            st = fmu.lib.fmi2DoStep(c, 0.0, 1e-3, 1)
+        assert st == ERROR and message in fmu.messages(ERROR)[-1], fmu.messages(ERROR)[-1:]
+        fmu.lib.fmi2FreeInstance(c)
+
+
+def test_a_payload_picked_and_released_between_steps_matches_pinocchio(fmu):
+    """The payload is taken at each communication point: 300 steps without, 300 with 4 kg,
+    300 without again, against Pinocchio with the model switched at the same points."""
+    rng = np.random.default_rng(11)
+    p, R, q, v, u = random_case(rng, PinPlant().model)
+    u["payload.mass"], u["payload.com"] = 0.0, np.zeros(3)
+    c = fmu.instantiate("pick")
+    set_case(fmu, c, p, R, q, v, u)
+    qq, vv = np.concatenate([p, pin.Quaternion(R).coeffs(), q]), v.copy()
+    com = np.array([0.05, 0.0, 0.02])
+    k = 0
+    for mass in (0.0, 4.0, 0.0):
+        assert fmu.set_real(c, ["payload.mass", *array(fmu.vars, "payload.com")], [mass, *com]) == OK
+        ref = PinPlant(mass, com)
+        for _ in range(300):
+            assert fmu.lib.fmi2DoStep(c, k * 1e-3, 1e-3, 1) in (OK, WARNING)
+            qq, vv = ref.rk4(qq, vv, u, 1e-3)
+            k += 1
+    fp, fR, fq, fv = read_state(fmu, c)
+    fmu.lib.fmi2FreeInstance(c)
+    x_ref = np.concatenate([qq[:3], pin.Quaternion(qq[3:7]).matrix().ravel(), qq[7:], vv])
+    x_fmu = np.concatenate([fp, fR.ravel(), fq, fv])
+    dev = np.linalg.norm(x_fmu - x_ref) / np.linalg.norm(x_ref)
+    print(f"picked and released: relative deviation from Pinocchio {dev:.2e}")
+    assert dev <= 1e-9

@@ -33,6 +33,8 @@ pub fn inputs(v: &Values) -> Inputs {
         base_moment: v3(v, r.base_moment),
         ee_force: v3(v, r.ee_force),
         ee_moment: v3(v, r.ee_moment),
+        payload_mass: v.real[r.payload_mass],
+        payload_com: v3(v, r.payload_com),
     }
 }
 
@@ -65,7 +67,10 @@ pub fn build_plant(v: &Values, resources: Option<&std::path::Path>) -> Result<(P
         q: SVector::from_column_slice(v.reals(r.q0, 7)),
         v: v0,
     };
-    Ok((Plant::new(model, params, x0), source))
+    let mut plant = Plant::new(model, params, x0);
+    let u = inputs(v);
+    plant.set_payload(u.payload_mass, &u.payload_com)?;
+    Ok((plant, source))
 }
 
 /// The parameter values a plant was built from (to reuse it when an FMU state with the

@@ -70,7 +70,15 @@ pub struct Inputs {
     pub base_moment: Vec3,
     pub ee_force: Vec3,
     pub ee_moment: Vec3,
+    /// A point mass held rigidly at the end-effector: kg, and m in the end-effector frame.
+    pub payload_mass: f64,
+    pub payload_com: Vec3,
 }
+
+/// The payload's mass bound, kg.
+pub const PAYLOAD_MASS_MAX: f64 = 10.0;
+/// The payload's largest distance from the end-effector point, m.
+pub const PAYLOAD_OFFSET_MAX: f64 = 0.5;
 
 /// Which inputs the limits clamped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -95,7 +103,11 @@ pub struct Outputs {
 pub use dynamics::rk4::MAX_SUBSTEPS;
 
 pub struct Plant {
+    /// The robot as it is now (with the payload); `nominal` without it.
     pub model: AerialManipulator,
+    nominal: AerialManipulator,
+    /// The payload `model` carries: mass (kg), offset (m, end-effector frame).
+    payload: (f64, Vec3),
     data: Box<AerialManipulatorData>,
     pub params: PlantParams,
     pub x: AerialManipulatorState,
@@ -131,7 +143,31 @@ impl Plant {
     pub fn new(model: AerialManipulator, params: PlantParams, x0: AerialManipulatorState) -> Self {
         let data = Box::new(AerialManipulatorData::new(&model));
         let rotor_momentum = params.rotors.iter().map(Rotor::momentum).sum();
-        Plant { model, data, params, x: x0, lag: None, rotor_momentum, kinematics_at: None }
+        let nominal = model.clone();
+        Plant { model, nominal, payload: (0.0, Vec3::zeros()), data, params, x: x0, lag: None, rotor_momentum, kinematics_at: None }
+    }
+
+    /// Holds a payload of `mass` (kg) at `com` (m, end-effector frame) from now on, in place
+    /// of the last one (the generalized velocities are kept: the impulse of a grasp is not
+    /// modelled). Validated: mass in [0, PAYLOAD_MASS_MAX], |com| ≤ PAYLOAD_OFFSET_MAX.
+    pub fn set_payload(&mut self, mass: f64, com: &Vec3) -> Result<(), String> {
+        if !(0.0..=PAYLOAD_MASS_MAX).contains(&mass) {
+            return Err(format!("input payload.mass = {mass} kg is outside [0, {PAYLOAD_MASS_MAX}] kg"));
+        }
+        if !(com.norm() <= PAYLOAD_OFFSET_MAX) {
+            return Err(format!(
+                "input payload.com is {:.4} m from the end-effector point, more than {PAYLOAD_OFFSET_MAX} m (a payload held at the end-effector)",
+                com.norm()
+            ));
+        }
+        if (mass, *com) != self.payload {
+            let ee = self.nominal.ee;
+            self.model.set_point_mass(&self.nominal, ee, mass, com);
+            self.payload = (mass, *com);
+            // the kinematics in `data` hold the bodies' world-frame inertias: recompute them
+            self.kinematics_at = None;
+        }
+        Ok(())
     }
 
     /// Whether any channel has an actuator lag.
@@ -213,6 +249,7 @@ impl Plant {
     /// every RK4 stage's time: the lag is part of the continuous dynamics, not a mean over the
     /// step, and its state at the end of the step is exact.
     pub fn step(&mut self, u: &Inputs, h: f64) -> Result<Clamped, String> {
+        self.set_payload(u.payload_mass, &u.payload_com)?;
         let (a, clamped) = self.clamp(u);
         let n = self.substeps(h) as usize;
         let dt = h / n as f64;

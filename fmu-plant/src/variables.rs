@@ -24,6 +24,17 @@ variables! {
         pub base_moment: Vr = t.add_vector(inp("base.moment", "N.m", "External moment on the base, world frame"), &[0.0; 3]);
         pub ee_force: Vr = t.add_vector(inp("ee.force", "N", "External force at the end-effector point, world frame"), &[0.0; 3]);
         pub ee_moment: Vr = t.add_vector(inp("ee.moment", "N.m", "External moment on the end-effector, world frame"), &[0.0; 3]);
+        pub payload_mass: Vr = t.add(
+            inp("payload.mass", "kg", "Mass of a payload held rigidly at the end-effector (a point mass; 0: none), taken at each step")
+                .min(0.0)
+                .max(crate::plant::PAYLOAD_MASS_MAX),
+        );
+        pub payload_com: Vr = t.add_vector(
+            inp("payload.com", "m", "The payload's position in the end-effector frame (at most 0.5 m from the end-effector point)")
+                .min(-crate::plant::PAYLOAD_OFFSET_MAX)
+                .max(crate::plant::PAYLOAD_OFFSET_MAX),
+            &[0.0; 3],
+        );
         // parameters
         let par = |n: &str, u: &str, d: &str| Var::real(n).parameter().unit(u).describe(d);
         // initial states within bounds that keep every derived output finite

@@ -67,11 +67,12 @@ def test_a_non_rotation_input_is_refused(fmu):
     fmu.lib.fmi2FreeInstance(c)
 
 
-def test_invalid_gains_are_refused_at_initialization(fmu):
+def test_invalid_gains_are_refused(fmu):
+    """Λ̄2 is inverted: its range starts above 0, and 0 is refused when set."""
     c = fmu.instantiate("gains")
-    fmu.enter_init(c, params={"LambdaBar2[2]": 0.0})
-    assert fmu.lib.fmi2ExitInitializationMode(c) == ERROR
-    assert "LambdaBar2[2] must be > 0" in fmu.messages(ERROR)[-1]
+    fmu.enter_init(c)
+    assert fmu.set_real(c, ["LambdaBar2[2]"], [0.0]) == ERROR
+    assert "value 0 for 'LambdaBar2[2]' is outside [1e-6, 10000]" in fmu.messages(ERROR)[-1]
     fmu.lib.fmi2FreeInstance(c)
 
 

@@ -90,7 +90,8 @@ def test_every_scenario_ssp_validates_and_holds_the_scenario(name, ssp_dir, fmu_
              for c in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", ssp.NS)}
     # the system by name, from the modelDescriptions: the plant feeds the controller's state
     # inputs, the trajectory source its reference inputs, the controller's outputs that are
-    # plant inputs are the commands, and the wrench source feeds every other plant input
+    # plant inputs are the commands, and the wrench source feeds every other plant input (the
+    # wrenches and the payload)
     md = {c: interface.model_variables(fmu_dir / f"{m}.fmu") for c, m in interface.COMPONENTS.items()}
     inputs = {c: {n for n, v in vs.items() if v.causality == "input"} for c, vs in md.items()}
     outputs = {c: {n for n, v in vs.items() if v.causality == "output" and v.type == "Real"} for c, vs in md.items()}
@@ -100,7 +101,7 @@ def test_every_scenario_ssp_validates_and_holds_the_scenario(name, ssp_dir, fmu_
     assert state | traj == inputs["controller"] and not state & traj
     assert len(state) == 32 and len(commands) == 11 and "thrust" in commands
     assert traj == outputs["trajectory"] and len(traj) == 45 and not inputs["trajectory"]
-    assert wrenches == inputs["plant"] - commands and len(wrenches) == 12 and not inputs["wrench"]
+    assert wrenches == inputs["plant"] - commands and len(wrenches) == 16 and not inputs["wrench"]
     expected = ({("plant", n, "controller", n) for n in state} | {("controller", n, "plant", n) for n in commands}
                 | {("trajectory", n, "controller", n) for n in traj} | {("wrench", n, "plant", n) for n in wrenches})
     assert conns == expected

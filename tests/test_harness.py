@@ -100,7 +100,7 @@ def test_invalid_parameter_reports_the_fmu_message(fmu_dir):
 def test_out_of_range_parameter_names_the_variable(fmu_dir):
     sc = scenario.load("nominal")
     sc.controller = {"kR": -1.0}
-    with pytest.raises(HarnessError, match=r"cannot set 'kR' = -1.0: fmi2SetReal: value -1 for 'kR' is outside \[0, inf\]"):
+    with pytest.raises(HarnessError, match=r"cannot set 'kR' = -1.0: fmi2SetReal: value -1 for 'kR' is outside \[0, 10000000\]"):
         cosim.run(sc, fmu_dir=fmu_dir)
 
 

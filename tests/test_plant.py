@@ -62,7 +62,7 @@ class PinPlant:
     """The plant in Pinocchio; a payload (kg, m in the `ee` frame) is a body appended to the
     end-effector's joint at the `ee` frame's placement (Pinocchio's own composition)."""
 
-    def __init__(self, payload_mass=0.0, payload_com=np.zeros(3)):
+    def __init__(self, payload_mass=0.0, payload_com=(0.0, 0.0, 0.0)):
         self.model = pin.buildModelFromUrdf(str(URDF), pin.JointModelFreeFlyer())
         self.model.armature[6:] = 0.1
         self.ee = self.model.getFrameId("ee")

@@ -38,5 +38,6 @@ def test_the_reliability_table_is_the_fuzzing_results():
         r = results[name.strip("`")]
         assert r["seconds"] >= 1800 and float(minutes.split()[0]) == round(r["seconds"] / 60, 1)
         assert int(execs.replace(",", "")) == r["executions"] and int(edges.replace(",", "")) == r["edges"]
-        assert int(corpus.replace(",", "")) == r["corpus_committed"] == len(list((ROOT / "fuzz" / "corpus" / name.strip("`")).iterdir()))
+        committed = len(list((ROOT / "fuzz" / "corpus" / name.strip("`")).iterdir()))
+        assert int(corpus.replace(",", "")) == r["corpus_committed"] == committed
         assert int(findings) == r["crashes"] + r["timeouts"] + r["ooms"]

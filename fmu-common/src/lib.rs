@@ -50,6 +50,10 @@ pub const ARMATURE_MAX: f64 = 100.0;
 pub const THRUST_BOUND: f64 = 1e5;
 /// body and joint torque limits, N m (Table I: 50 .. 200 N m).
 pub const TORQUE_BOUND: f64 = 1e4;
+/// A payload held at the end-effector (the plant's inputs, a source's events): mass bound,
+/// kg, and its largest distance from the end-effector point, m.
+pub const PAYLOAD_MASS_MAX: f64 = 10.0;
+pub const PAYLOAD_OFFSET_MAX: f64 = 0.5;
 /// Longest time constant or step a parameter may give, s.
 pub const TIME_CONSTANT_MAX: f64 = 100.0;
 /// Bound on a point in time a parameter gives (a waypoint, a wrench window's edges), s:

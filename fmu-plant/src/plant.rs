@@ -75,10 +75,7 @@ pub struct Inputs {
     pub payload_com: Vec3,
 }
 
-/// The payload's mass bound, kg.
-pub const PAYLOAD_MASS_MAX: f64 = 10.0;
-/// The payload's largest distance from the end-effector point, m.
-pub const PAYLOAD_OFFSET_MAX: f64 = 0.5;
+pub use fmu_common::{PAYLOAD_MASS_MAX, PAYLOAD_OFFSET_MAX};
 
 /// Which inputs the limits clamped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

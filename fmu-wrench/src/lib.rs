@@ -18,7 +18,7 @@ pub const WINDOWS: usize = 8;
 pub const EDGE_TOLERANCE: f64 = 1e-9;
 /// Bound on every force (N) and moment (N.m) component: the sum of all windows stays finite.
 pub const WRENCH_MAX: f64 = 1e9;
-use fmu_common::TIME_BOUND;
+use fmu_common::{PAYLOAD_MASS_MAX, PAYLOAD_OFFSET_MAX, TIME_BOUND};
 
 /// Value references of one window's parameters (`force`, `moment`: first of three).
 #[derive(Clone, Copy, Debug)]
@@ -53,6 +53,34 @@ impl WindowVrs {
     }
 }
 
+/// Number of payload event slots.
+pub const PAYLOAD_EVENTS: usize = 8;
+
+/// Value references of one payload event's parameters (`com`: first of three).
+#[derive(Clone, Copy, Debug)]
+pub struct PayloadVrs {
+    pub time: Vr,
+    pub mass: Vr,
+    pub com: Vr,
+}
+
+impl PayloadVrs {
+    /// Adds `payload{k}.time`, `.mass`, `.com[1..3]` (the plant's payload ranges).
+    fn add(t: &mut Table, k: usize) -> PayloadVrs {
+        let par = |s: &str, u: &str, d: &str| {
+            Var::real(&format!("payload{k}.{s}")).parameter().unit(u).start(0.0).describe(&format!("Payload event {k}: {d}"))
+        };
+        PayloadVrs {
+            time: t.add(par("time", "s", "from when it holds (events in time order)").min(-TIME_BOUND).max(TIME_BOUND)),
+            mass: t.add(par("mass", "kg", "the payload's mass (0: released)").min(0.0).max(PAYLOAD_MASS_MAX)),
+            com: t.add_vector(
+                par("com", "m", "the payload's position in the end-effector frame").min(-PAYLOAD_OFFSET_MAX).max(PAYLOAD_OFFSET_MAX),
+                &[0.0; 3],
+            ),
+        }
+    }
+}
+
 variables! {
     /// Value references, in declaration order.
     pub struct Vrs in t {
@@ -64,6 +92,15 @@ variables! {
         pub ee_moment: Vr = t.add_vector(out("ee.moment", "N.m", "External moment on the end-effector, world frame: sum of the active windows on the end-effector"), &[0.0; 3]);
         pub active: Vr = t.add(Var::integer("active").output().describe("Number of windows active at the current communication point"));
         pub windows: [WindowVrs; WINDOWS] = std::array::from_fn(|k| WindowVrs::add(&mut t, k + 1));
+        // the plant's payload input names
+        pub payload_mass: Vr = t.add(out("payload.mass", "kg", "Mass of the payload held at the end-effector: that of the latest payload event (0 before the first)"));
+        pub payload_com: Vr = t.add_vector(out("payload.com", "m", "The payload's position in the end-effector frame: that of the latest payload event"), &[0.0; 3]);
+        pub payload_count: Vr = t.add(
+            Var::integer("payloads.count").parameter().min(0.0).max(PAYLOAD_EVENTS as f64).start_int(0).describe(
+                "How many payload events (payload1..payloadN) are in use: from each one's time the payload is its mass and position (a pick; mass 0: a release)",
+            ),
+        );
+        pub payloads: [PayloadVrs; PAYLOAD_EVENTS] = std::array::from_fn(|k| PayloadVrs::add(&mut t, k + 1));
     }
 }
 
@@ -103,6 +140,12 @@ fn write_outputs(v: &mut Values, t: f64) {
     v.set_reals(r.ee_force, &sum[1][..3]);
     v.set_reals(r.ee_moment, &sum[1][3..]);
     v.integer[r.active] = active;
+    // the latest payload event at t (within eps of its time: on it)
+    let n = v.integer[r.payload_count].clamp(0, PAYLOAD_EVENTS as i32) as usize;
+    let latest = r.payloads[..n].iter().rev().find(|e| t >= v.real[e.time] - eps);
+    let (mass, com) = latest.map_or((0.0, [0.0; 3]), |e| (v.real[e.mass], v.array::<3>(e.com)));
+    v.real[r.payload_mass] = mass;
+    v.set_reals(r.payload_com, &com);
 }
 
 impl FmuModel for WrenchSource {
@@ -139,7 +182,27 @@ impl FmuModel for WrenchSource {
             enabled += 1;
         }
         if enabled == 0 {
-            log.info("no window enabled: every output is 0");
+            log.info("no window enabled: every wrench output is 0");
+        }
+        let r = vrs();
+        let n = v.integer[r.payload_count] as usize;
+        for k in 0..n {
+            let e = &r.payloads[k];
+            let com = v.array::<3>(e.com);
+            let d = (com[0] * com[0] + com[1] * com[1] + com[2] * com[2]).sqrt();
+            if d > PAYLOAD_OFFSET_MAX {
+                return Err(format!("payload{}.com is {d:.4} m from the end-effector point, more than {PAYLOAD_OFFSET_MAX} m", k + 1));
+            }
+            if k > 0 && v.real[e.time] < v.real[r.payloads[k - 1].time] {
+                return Err(format!(
+                    "payload{}.time = {} is before payload{}.time = {} (events in time order)",
+                    k + 1,
+                    v.real[e.time],
+                    k,
+                    v.real[r.payloads[k - 1].time]
+                ));
+            }
+            log.info(&format!("payload{}: from {} s, {} kg at {com:?} m (end-effector frame)", k + 1, v.real[e.time], v.real[e.mass]));
         }
         write_outputs(v, t0);
         Ok(())

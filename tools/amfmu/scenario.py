@@ -15,6 +15,10 @@ What the tables become there:
   as it has, 8), in their order: `window{k}.target` (1 base, 2 ee), `.start`, `.stop`,
   `.force[1..3]`, `.moment[1..3]`; active while t_start <= t < t_stop, t the communication
   point at which the plant's step starts;
+- `[[payload]]` (`time` s, `mass` kg, `com` 3 numbers m in the end-effector frame): events of
+  a payload held at the end-effector (a pick; mass 0 a release), in time order: the wrench
+  source's `payload{k}.*` slots and `payloads.count`, whose `payload.*` outputs feed the
+  plant's inputs of the same names; the controller is not told;
 - `reference` ("builtin", the default, or "trajectory"): what the controller flies: its
   built-in reference (27)-(33) with the `[controller]` table's `reference.*`, or the outputs of
   the component `trajectory` (Trajectory.fmu): the controller's `reference.external` = true;
@@ -51,6 +55,15 @@ class Wrench:
 
 
 TARGETS = ("base", "ee")
+
+
+@dataclass
+class Payload:
+    """From `time` (s) on, the end-effector holds `mass` (kg) at `com` (m, end-effector frame);
+    mass 0 is a release."""
+    time: float
+    mass: float
+    com: list = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
 @dataclass
@@ -140,6 +153,7 @@ class Scenario:
     reference: str = "builtin"
     trajectory: dict = field(default_factory=dict)
     waypoints: list = field(default_factory=list)
+    payloads: list = field(default_factory=list)
 
 
 # the paper's cases first, then the robustified one, then anything else alphabetically
@@ -153,6 +167,15 @@ def available():
 
 def _number(x):
     return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _payload(e: dict, where: str) -> Payload:
+    pl = Payload(**e)
+    if not _number(pl.time) or not _number(pl.mass) or pl.mass < 0:
+        raise HarnessError(f"{where}: a payload needs a time (s) and a mass >= 0 (kg), not {e!r}")
+    if not (isinstance(pl.com, list) and len(pl.com) == 3 and all(_number(x) for x in pl.com)):
+        raise HarnessError(f"{where}: payload com must be 3 numbers (m, end-effector frame), not {pl.com!r}")
+    return pl
 
 
 def _wrench(w: dict, where: str) -> Wrench:
@@ -218,6 +241,9 @@ def load(name_or_path) -> Scenario:
         lag = _lag(d["lag"], p.name) if "lag" in d else None
         metrics = Metrics.from_table(d.get("metrics", {}), f"{p.name} [metrics]")
         waypoints = [_waypoint(w, p.name) for w in d.get("waypoint", [])]
+        payloads = [_payload(e, p.name) for e in d.get("payload", [])]
+        if any(b.time < a.time for a, b in zip(payloads, payloads[1:], strict=False)):
+            raise HarnessError(f"{p.name}: [[payload]] events must be in time order")
         ref = d.get("reference", "trajectory" if waypoints else "builtin")
         if ref not in REFERENCES:
             raise HarnessError(f"{p.name}: reference must be 'builtin' or 'trajectory', not {ref!r}")
@@ -226,7 +252,7 @@ def load(name_or_path) -> Scenario:
         return Scenario(name=d["name"], description=d.get("description", ""), t_end=float(d["t_end"]), dt=float(d["dt"]),
                         wrenches=wrenches, lag=lag, plant=d.get("plant", {}), controller=d.get("controller", {}),
                         checks=d.get("checks", {}), metrics=metrics, report_only=bool(d.get("report_only", False)), path=p,
-                        reference=ref, trajectory=d.get("trajectory", {}), waypoints=waypoints)
+                        reference=ref, trajectory=d.get("trajectory", {}), waypoints=waypoints, payloads=payloads)
     except (KeyError, TypeError) as e:
         raise HarnessError(f"{p.name}: malformed scenario ({e})") from None
 

@@ -265,6 +265,19 @@ def scenario_parameters(sc, variables) -> dict[str, dict]:
             windows[f"{p}force[{j + 1}]"] = float(w.force[j])
         for j in range(3):
             windows[f"{p}moment[{j + 1}]"] = float(w.moment[j])
+    slots = 0
+    while f"payload{slots + 1}.time" in variables["wrench"]:
+        slots += 1
+    if len(sc.payloads) > slots:
+        raise SspError(f"{sc.name}: {len(sc.payloads)} [[payload]] events, but {COMPONENTS['wrench']}.fmu has {slots} "
+                       f"(payload1..payload{slots})")
+    if sc.payloads:
+        windows["payloads.count"] = len(sc.payloads)
+    for k, e in enumerate(sc.payloads, start=1):
+        windows[f"payload{k}.time"] = float(e.time)
+        windows[f"payload{k}.mass"] = float(e.mass)
+        for j in range(3):
+            windows[f"payload{k}.com[{j + 1}]"] = float(e.com[j])
     controller, trajectory = dict(sc.controller), dict(sc.trajectory)
     if sc.reference == "trajectory":
         if "reference.external" in controller:

@@ -18,7 +18,7 @@ pub mod values;
 pub use fmi_sys;
 pub use fmu_state::STATE_VERSION;
 pub use instance::{Instance, Phase};
-pub use logger::{Logger, CATEGORIES};
+pub use logger::{importer_callbacks, FixedArgLogger, Logger, CATEGORIES};
 pub use model::{Context, FmuModel};
 pub use model_description;
 pub use values::{ByVr, Reader, Values, Writer};

@@ -5,6 +5,45 @@ use fmi_sys::fmi2::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
 use std::cell::Cell;
 use std::ffi::CString;
 
+/// A logger that takes the message as a sixth fixed argument: how an importer in the same
+/// process (tests, the fuzz targets) receives these FMUs' messages. They always log with
+/// format `"%s"` and the message as the one variadic argument, which the x86-64 and AArch64
+/// calling conventions pass like a sixth fixed one.
+pub type FixedArgLogger = unsafe extern "C" fn(
+    *mut std::ffi::c_void,
+    *const std::ffi::c_char,
+    fmi2Status,
+    *const std::ffi::c_char,
+    *const std::ffi::c_char,
+    *const std::ffi::c_char,
+);
+
+/// Callbacks for an importer in the same process with `logger`, the FMI layer's own
+/// allocation (no allocation callbacks) and no component environment.
+pub fn importer_callbacks(logger: FixedArgLogger) -> fmi_sys::fmi2::fmi2CallbackFunctions {
+    fmi_sys::fmi2::fmi2CallbackFunctions {
+        // SAFETY: see FixedArgLogger: the same registers as the variadic type on these
+        // platforms, for the calls these FMUs make.
+        logger: Some(unsafe {
+            std::mem::transmute::<
+                FixedArgLogger,
+                unsafe extern "C" fn(
+                    fmi2ComponentEnvironment,
+                    fmi_sys::fmi2::fmi2String,
+                    fmi2Status,
+                    fmi_sys::fmi2::fmi2String,
+                    fmi_sys::fmi2::fmi2String,
+                    ...
+                ),
+            >(logger)
+        }),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: std::ptr::null_mut(),
+    }
+}
+
 /// Log categories every FMU of this crate declares (and `fmi2SetDebugLogging` accepts).
 pub const CATEGORIES: [(&str, &str); 5] = [
     ("logEvents", "Informational messages: initialization, parameter summaries"),

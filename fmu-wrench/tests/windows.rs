@@ -62,18 +62,7 @@ struct Fmu(fmi2Component);
 impl Fmu {
     /// Instantiated, set up at `t0`, in initialization mode, with `windows` as windows 1, 2...
     fn init(t0: f64, windows: &[Window]) -> Fmu {
-        let cb = fmi2CallbackFunctions {
-            // SAFETY: see `logger`: the same registers as the variadic type on these platforms.
-            logger: Some(unsafe {
-                std::mem::transmute::<*const (), unsafe extern "C" fn(*mut c_void, fmi2String, fmi2Status, fmi2String, fmi2String, ...)>(
-                    logger as *const (),
-                )
-            }),
-            allocateMemory: None,
-            freeMemory: None,
-            stepFinished: None,
-            componentEnvironment: std::ptr::null_mut(),
-        };
+        let cb = fmi_export::importer_callbacks(logger);
         let (name, guid) = (CString::new("wrench").unwrap(), CString::new(M::description().guid.clone()).unwrap());
         // SAFETY: FMI 2.0 arguments; the logger is called only during the calls below and the
         // layer copies the callback pointer.

@@ -23,27 +23,15 @@ pub fn messages() -> usize {
 
 /// Callbacks with [`logger`], counting messages.
 pub fn callbacks() -> fmi2CallbackFunctions {
-    fmi2CallbackFunctions {
-        // SAFETY: see `logger`: the same registers as the variadic type on these platforms.
-        logger: Some(unsafe {
-            std::mem::transmute::<*const (), unsafe extern "C" fn(*mut c_void, fmi2String, fmi2Status, fmi2String, fmi2String, ...)>(
-                logger as *const (),
-            )
-        }),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
-    }
+    fmi_export::importer_callbacks(logger)
 }
 
 thread_local! {
     static MESSAGES: Cell<usize> = const { Cell::new(0) };
 }
 
-/// The FMUs log with format "%s" and the message as the one variadic argument, which the
-/// x86-64 and AArch64 calling conventions pass like a sixth fixed one. `FUZZ_LOG=1` prints
-/// every message on stderr (to read what a finding's calls reported).
+/// Counts every message (a [`fmi_export::FixedArgLogger`]); `FUZZ_LOG=1` prints them on
+/// stderr (to read what a finding's calls reported).
 unsafe extern "C" fn logger(
     _env: *mut c_void,
     _name: *const c_char,

@@ -1,6 +1,7 @@
 """The README's FMPy closed loop runs as it is written (from the repository's root, on the FMUs
 the packager builds) and tracks: its printed end-effector error after 2 s is below 1 mm, the
-initial 2-3 cm error of the hover state (docs/spec/scenario.md) gone."""
+initial 2-3 cm error of the hover state (docs/spec/scenario.md) gone; its reliability table is
+the fuzzing record fuzz/results.json."""
 import ast
 import re
 import subprocess
@@ -23,11 +24,11 @@ def test_the_readme_fmpy_loop_runs_and_tracks():
 
 
 def test_the_reliability_table_is_the_fuzzing_results():
-    """The README's fuzzing table is results/fuzzing.json (bash tools/fuzz.sh report), every
+    """The README's fuzzing table is fuzz/results.json (bash tools/fuzz.sh report), every
     target's run at least 30 minutes and its committed corpus the size the table says."""
     import json
 
-    results = json.loads((ROOT / "results" / "fuzzing.json").read_text())
+    results = json.loads((ROOT / "fuzz" / "results.json").read_text())
     text = (ROOT / "README.md").read_text()
     table = text.split("<!-- fuzzing-table -->", 1)[1].split("<!-- /fuzzing-table -->", 1)[0]
     rows = [r.strip("|").split("|") for r in table.strip().splitlines()[2:]]

@@ -4,7 +4,7 @@
 #   bash tools/fuzz.sh build                  every target with coverage counters and AddressSanitizer
 #   bash tools/fuzz.sh run TARGET SECONDS     fuzz TARGET from its committed corpus (log: target/fuzz/logs/TARGET.log)
 #   bash tools/fuzz.sh merge TARGET           minimize what the runs found into fuzz/corpus/TARGET
-#   bash tools/fuzz.sh report                 results/fuzzing.json from the runs' logs (the README's table)
+#   bash tools/fuzz.sh report                 fuzz/results.json from the runs' logs, and the README's table
 #   bash tools/fuzz.sh targets                list the targets
 #
 # The instrumentation flags are cargo-fuzz's; they need nightly features, which the stable
@@ -66,18 +66,24 @@ import json, re, sys
 from pathlib import Path
 out, targets = Path(sys.argv[1]), sys.argv[2:]
 rows = {}
+STATUS = r"#(\d+): cov: (\d+) ft: (\d+) corp: (\d+) .* oom/timeout/crash: (\d+)/(\d+)/(\d+) time: (\d+)s"
 for t in targets:
-    log = out / "logs" / f"{t}.log"
-    status = [line for line in log.read_text(errors="replace").splitlines() if re.match(r"#\d+: cov", line)] if log.exists() else []
-    if not status:
+    # every run's last status line (logs/<target>*.log: a run's log, or a copy kept of an
+    # earlier run's); the longest run is the one reported
+    runs = []
+    for log in sorted((out / "logs").glob(f"{t}*.log")):
+        if log.stem != t and not log.stem.startswith(t + "-"):
+            continue
+        status = [m for line in log.read_text(errors="replace").splitlines() if (m := re.match(STATUS, line))]
+        if status:
+            runs.append(tuple(map(int, status[-1].groups())))
+    if not runs:
         continue
-    m = re.match(r"#(\d+): cov: (\d+) ft: (\d+) corp: (\d+) .* oom/timeout/crash: (\d+)/(\d+)/(\d+) time: (\d+)s", status[-1])
-    execs, cov, ft, corp, oom, timeout, crash, secs = map(int, m.groups())
+    execs, cov, ft, corp, oom, timeout, crash, secs = max(runs, key=lambda r: r[-1])
     rows[t] = {"seconds": secs, "executions": execs, "exec_per_s": round(execs / max(secs, 1), 1), "edges": cov,
                "features": ft, "corpus_found": corp, "corpus_committed": len(list(Path("fuzz/corpus", t).iterdir())),
                "crashes": crash, "timeouts": timeout, "ooms": oom}
-Path("results").mkdir(exist_ok=True)
-Path("results/fuzzing.json").write_text(json.dumps(rows, indent=1) + "\n")
+Path("fuzz/results.json").write_text(json.dumps(rows, indent=1) + "\n")
 # the README's table, between its markers
 lines = ["| target | time | executions | exec/s | edges | corpus (minimized) | findings |", "|---|---|---|---|---|---|---|"]
 for t, r in rows.items():

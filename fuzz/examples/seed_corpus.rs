@@ -28,7 +28,7 @@ fn states<M: FmuModel>(index: usize) {
         whole.extend_from_slice(&s);
         write("fmu_state", &format!("{}-{k}-whole", MODELS[index]), &whole);
         let mut part = vec![index as u8, 1];
-        part.extend_from_slice(payload(&s));
+        part.extend_from_slice(payload::<M>(&s));
         write("fmu_state", &format!("{}-{k}-payload", MODELS[index]), &part);
         // SAFETY: a live instance; a step from the state's time (1 ms, 2 ms after the start)
         unsafe { fmi_export::api::do_step::<M>(fmu.c, 1e-3 * (k + 1) as f64, 1e-3, 1) };

@@ -110,19 +110,16 @@ fn check_status(st: fmi2Status, before: usize, what: &str) {
     assert!(st == fmi2Status_fmi2OK || messages() > before, "{what}: status {st} without a log message");
 }
 
-/// Where a serialized state's payload starts and ends: magic (8 bytes), version (4), GUID
-/// (length u64 + bytes), payload (length u64 + bytes), checksum (8); `None` if it is not one.
-fn payload_span(s: &[u8]) -> Option<(usize, usize)> {
-    let u64_at = |i: usize| s.get(i..i + 8).map(|b| u64::from_le_bytes(b.try_into().unwrap()) as usize);
-    let guid_end = 20usize.checked_add(u64_at(12)?)?;
-    let start = guid_end.checked_add(8)?;
-    let end = start.checked_add(u64_at(guid_end)?)?;
-    (end <= s.len()).then_some((start, end))
+/// The payload of a serialized state of `M` and where it starts, as the FMI layer reads it
+/// (`Instance::check_state`: header, version, GUID, checksum); `None` if it is not one.
+fn payload_span<M: FmuModel>(state: &[u8]) -> Option<(usize, &[u8])> {
+    let p = fmi_export::Instance::<M>::check_state(state).ok()?;
+    Some((p.as_ptr() as usize - state.as_ptr() as usize, p))
 }
 
-/// `payload` behind the header of `genuine` (a state of the same FMU), with its checksum.
-pub fn wrap(genuine: &[u8], payload: &[u8]) -> Vec<u8> {
-    let (start, _) = payload_span(genuine).expect("a serialized state");
+/// `payload` behind the header of `genuine` (a state of `M`), with its length and checksum.
+pub fn wrap<M: FmuModel>(genuine: &[u8], payload: &[u8]) -> Vec<u8> {
+    let (start, _) = payload_span::<M>(genuine).expect("a serialized state");
     let mut out = genuine[..start - 8].to_vec();
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     out.extend_from_slice(payload);
@@ -130,16 +127,15 @@ pub fn wrap(genuine: &[u8], payload: &[u8]) -> Vec<u8> {
     out
 }
 
-/// The payload of a serialized state (for the corpus's payload-only seeds).
-pub fn payload(state: &[u8]) -> &[u8] {
-    let (start, end) = payload_span(state).expect("a serialized state");
-    &state[start..end]
+/// The payload of a serialized state of `M` (for the corpus's payload-only seeds).
+pub fn payload<M: FmuModel>(state: &[u8]) -> &[u8] {
+    payload_span::<M>(state).expect("a serialized state").1
 }
 
 fn check_model<M: FmuModel>(form: u8, rest: &[u8]) {
     let fmu = Running::<M>::new();
     let genuine = fmu.serialize();
-    let bytes = if form.is_multiple_of(2) { rest.to_vec() } else { wrap(&genuine, rest) };
+    let bytes = if form.is_multiple_of(2) { rest.to_vec() } else { wrap::<M>(&genuine, rest) };
     let before = messages();
     let st = fmu.restore(&bytes);
     check_status(st, before, "fmi2DeSerializeFMUstate + fmi2SetFMUstate");
@@ -153,7 +149,7 @@ fn check_model<M: FmuModel>(form: u8, rest: &[u8]) {
     assert_eq!(fmu.restore(&again), fmi2Status_fmi2OK, "restoring a state just serialized");
     assert!(fmu.serialize() == again, "serializing a restored state is not a fixed point");
     // a step from the restored time (the payload's second field, after the phase byte)
-    let time = payload_span(&again).and_then(|(s, _)| again.get(s + 1..s + 9)).map(|b| f64::from_le_bytes(b.try_into().unwrap()));
+    let time = payload_span::<M>(&again).and_then(|(_, p)| p.get(1..9)).map(|b| f64::from_le_bytes(b.try_into().unwrap()));
     let before = messages();
     // SAFETY: a live instance.
     let st = unsafe { api::do_step::<M>(fmu.c, time.unwrap_or(0.0), 1e-3, 1) };
@@ -171,5 +167,20 @@ pub fn check(data: &[u8]) {
         1 => check_model::<fmu_controller::ControllerFmu>(form, rest),
         2 => check_model::<fmu_trajectory::TrajectoryFmu>(form, rest),
         _ => check_model::<fmu_wrench::WrenchSource>(form, rest),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The payload-only form reaches the payload: a real state's payload wrapped again is
+    /// that state, byte for byte, and the FMU restores it.
+    #[test]
+    fn a_wrapped_payload_is_the_state_it_came_from() {
+        let fmu = Running::<fmu_wrench::WrenchSource>::new();
+        let s = fmu.serialize();
+        assert_eq!(wrap::<fmu_wrench::WrenchSource>(&s, payload::<fmu_wrench::WrenchSource>(&s)), s);
+        assert_eq!(fmu.restore(&s), fmi2Status_fmi2OK);
     }
 }

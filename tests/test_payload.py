@@ -1,5 +1,6 @@
 """A payload from a scenario's `[[payload]]` events: the wrench source outputs it, the plant
-holds it, the controller is not told, in the harness and in the native master.
+holds it, the controller is not told, in the harness and in the native master, under every
+master protocol.
 
 The expectation is static equilibrium (independent of the law): once the loop has settled,
 the thrust carries the payload's weight too, so the mean applied thrust over a window exceeds
@@ -19,9 +20,14 @@ def _with_payload(sc, events):
     return dataclasses.replace(sc, t_end=10.0, payloads=[scenario.Payload(**e) for e in events])
 
 
+@pytest.mark.parametrize("master", cosim.MASTERS)
 @pytest.mark.parametrize("runner", ["harness", "native"])
-def test_the_thrust_carries_a_payload_picked_and_released(fmu_dir, runner):
-    run = cosim.run if runner == "harness" else native.run
+def test_the_thrust_carries_a_payload_picked_and_released(fmu_dir, runner, master):
+    runner_fn = cosim.run if runner == "harness" else native.run
+
+    def run(sc, fmu_dir):
+        return runner_fn(sc, fmu_dir=fmu_dir, master=master)
+
     g = float(interface.model_variables(fmu_dir / f"{interface.COMPONENTS['plant']}.fmu")["g"].start)
     base = dataclasses.replace(scenario.load("nominal"), t_end=10.0)
     picked = _with_payload(base, [{"time": 3.0, "mass": MASS, "com": [0.05, 0.0, 0.02]}])
@@ -34,7 +40,7 @@ def test_the_thrust_carries_a_payload_picked_and_released(fmu_dir, runner):
         return runs[k].col("thrust_applied")[w].mean()
 
     extra = mean_thrust("picked", 8.0, 10.0) - mean_thrust("nominal", 8.0, 10.0)
-    print(f"{runner}: extra thrust with {MASS} kg: {extra:.3f} N (m g = {MASS * g:.3f} N)")
+    print(f"{runner} / {master}: extra thrust with {MASS} kg: {extra:.3f} N (m g = {MASS * g:.3f} N)")
     assert extra == pytest.approx(MASS * g, rel=0.02)
     # before the pick all three are the nominal run; after the release the payload's share is gone
     before = t < 3.0
